@@ -1,0 +1,75 @@
+cmake_minimum_required(VERSION 3.18)
+project(nlinkrl VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# Every dependency is a Debian package (tools/setup.sh installs them).
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(fmt REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(Torch REQUIRED)
+find_package(benchmark REQUIRED)
+find_package(Catch2 2 REQUIRED)
+# Optional: the MuJoCo baseline in `nlinkrl bench env` (libmujoco-dev). Its CMake target
+# names include directories Debian does not ship, so the library is found directly.
+find_library(MUJOCO_LIBRARY NAMES mujoco)
+find_path(MUJOCO_INCLUDE_DIR NAMES mujoco/mujoco.h)
+
+set(NLINKRL_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter)
+
+# Parts without LibTorch (plain Eigen): env, curriculum, config, util.
+file(GLOB_RECURSE NLINKRL_CORE_SOURCES CONFIGURE_DEPENDS
+  src/env/*.cpp src/curriculum/*.cpp src/config/*.cpp src/util/*.cpp)
+add_library(nlinkrl_core STATIC ${NLINKRL_CORE_SOURCES})
+target_include_directories(nlinkrl_core PUBLIC include)
+target_compile_options(nlinkrl_core PRIVATE ${NLINKRL_WARNINGS})
+# Bit-identical batches: never contract a*b+c differently in vector and scalar loops.
+target_compile_options(nlinkrl_core PRIVATE -ffp-contract=off)
+target_link_libraries(nlinkrl_core PUBLIC Eigen3::Eigen fmt::fmt tomlplusplus::tomlplusplus
+  nlohmann_json::nlohmann_json)
+
+# Parts on LibTorch: rl, eval, io. A precompiled <torch/torch.h> keeps rebuilds tolerable.
+file(GLOB_RECURSE NLINKRL_TORCH_SOURCES CONFIGURE_DEPENDS
+  src/rl/*.cpp src/eval/*.cpp src/io/*.cpp)
+add_library(nlinkrl_torch STATIC ${NLINKRL_TORCH_SOURCES})
+target_include_directories(nlinkrl_torch PUBLIC include)
+target_compile_options(nlinkrl_torch PRIVATE ${NLINKRL_WARNINGS})
+target_link_libraries(nlinkrl_torch PUBLIC nlinkrl_core ${TORCH_LIBRARIES})
+target_precompile_headers(nlinkrl_torch PRIVATE <torch/torch.h> <torch/script.h>)
+
+file(GLOB_RECURSE NLINKRL_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
+add_executable(nlinkrl ${NLINKRL_CLI_SOURCES})
+target_compile_options(nlinkrl PRIVATE ${NLINKRL_WARNINGS})
+target_link_libraries(nlinkrl PRIVATE nlinkrl_torch CLI11::CLI11 benchmark::benchmark)
+target_precompile_headers(nlinkrl REUSE_FROM nlinkrl_torch)
+if(MUJOCO_LIBRARY AND MUJOCO_INCLUDE_DIR)
+  target_link_libraries(nlinkrl PRIVATE ${MUJOCO_LIBRARY})
+  target_include_directories(nlinkrl PRIVATE ${MUJOCO_INCLUDE_DIR})
+  target_compile_definitions(nlinkrl PRIVATE NLINKRL_HAVE_MUJOCO=1)
+endif()
+
+enable_testing()
+file(GLOB_RECURSE NLINKRL_TEST_SOURCES CONFIGURE_DEPENDS tests/*.cpp)
+add_executable(nlinkrl_tests ${NLINKRL_TEST_SOURCES})
+target_compile_options(nlinkrl_tests PRIVATE ${NLINKRL_WARNINGS})
+target_link_libraries(nlinkrl_tests PRIVATE nlinkrl_torch Catch2::Catch2)
+target_precompile_headers(nlinkrl_tests REUSE_FROM nlinkrl_torch)
+target_compile_definitions(nlinkrl_tests PRIVATE
+  NLINKRL_SOURCE_DIR="${CMAKE_SOURCE_DIR}" NLINKRL_BINARY="$<TARGET_FILE:nlinkrl>")
+add_dependencies(nlinkrl_tests nlinkrl)
+if(MUJOCO_LIBRARY AND MUJOCO_INCLUDE_DIR)
+  target_link_libraries(nlinkrl_tests PRIVATE ${MUJOCO_LIBRARY})
+  target_include_directories(nlinkrl_tests PRIVATE ${MUJOCO_INCLUDE_DIR})
+  target_compile_definitions(nlinkrl_tests PRIVATE NLINKRL_HAVE_MUJOCO=1)
+endif()
+include(Catch)
+catch_discover_tests(nlinkrl_tests)

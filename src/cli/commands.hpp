@@ -1,0 +1,21 @@
+// Each subcommand registers itself on the root app and, when chosen, leaves its runner in
+// `run`; main() parses, then calls it. Errors a user can fix are nlinkrl::UserError.
+#pragma once
+
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+#include "nlinkrl/env/pendulum_model.hpp"
+
+namespace nlinkrl::cli {
+
+using Runner = std::function<int()>;
+
+void add_simulate(CLI::App& root, Runner& run);
+void add_bench(CLI::App& root, Runner& run);
+
+// --links, --substeps, --length-scale, --mass-scale, --friction shared by the commands.
+void add_model_options(CLI::App& app, ModelOptions& options, bool with_links = true);
+
+}  // namespace nlinkrl::cli

@@ -1,0 +1,167 @@
+#include "nlinkrl/env/pendulum_model.hpp"
+
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "nlinkrl/util/error.hpp"
+
+namespace nlinkrl {
+namespace {
+
+void require(bool ok, const std::string& what) {
+  if (!ok) throw UserError(what);
+}
+
+bool positive_finite(double v) { return std::isfinite(v) && v > 0; }
+
+}  // namespace
+
+TaskParams PendulumModel::default_task(int links) {
+  constexpr double pi = 3.14159265358979323846;
+  TaskParams t;
+  switch (links) {
+    case 1:
+      t = TaskParams{12.0, 1.2, pi / 20, 0.2, 0.5, 80000, 1280, 50, 0.05};
+      break;
+    case 2:
+      t = TaskParams{40.0, 3.6, pi / 10, 0.5, 0.5, 150000, 1536, 50, 0.05};
+      break;
+    case 3:
+      t = TaskParams{60.0, 5.4, 3 * pi / 20, 0.75, 0.8, 350000, 2048, 70, 0.05};
+      break;
+    default:
+      // Beyond the paper: continue the table's trend (force and thresholds grow with N).
+      t = TaskParams{20.0 * links, 1.8 * links, links * pi / 20, 0.25 * links, 0.8,
+                     350000, 2048, 70, 0.05};
+  }
+  return t;
+}
+
+int PendulumModel::default_substeps(int links) {
+  switch (links) {
+    case 1: return 1;
+    case 2: return 3;
+    case 3: return 6;
+    default: return 2 * links;
+  }
+}
+
+PendulumModel::PendulumModel(const ModelOptions& o) : PendulumModel(o, default_task(o.links)) {}
+
+PendulumModel::PendulumModel(const ModelOptions& o, const TaskParams& task)
+    : options_(o), task_(task), n_(o.links) {
+  require(o.links >= 1 && o.links <= 64, fmt::format("links must be in 1..64, got {}", o.links));
+  require(positive_finite(o.cart_mass), fmt::format("cart mass must be > 0, got {}", o.cart_mass));
+  require(positive_finite(o.link_mass), fmt::format("link mass must be > 0, got {}", o.link_mass));
+  require(positive_finite(o.link_length),
+          fmt::format("link length must be > 0, got {}", o.link_length));
+  require(std::isfinite(o.gravity) && o.gravity >= 0,
+          fmt::format("gravity must be >= 0, got {}", o.gravity));
+  require(positive_finite(o.length_scale),
+          fmt::format("length scale must be > 0, got {}", o.length_scale));
+  require(positive_finite(o.mass_scale),
+          fmt::format("mass scale must be > 0, got {}", o.mass_scale));
+  require(std::isfinite(o.friction) && o.friction >= 0,
+          fmt::format("friction f_rel must be >= 0, got {}", o.friction));
+  require(positive_finite(o.friction_eps),
+          fmt::format("friction smoothing eps must be > 0, got {}", o.friction_eps));
+  require(o.substeps >= 0 && o.substeps <= 10000,
+          fmt::format("substeps must be in 1..10000 (0 = default), got {}", o.substeps));
+  if (options_.substeps == 0) options_.substeps = default_substeps(o.links);
+  require(positive_finite(o.dt), fmt::format("dt must be > 0, got {}", o.dt));
+  require(positive_finite(task.force_max), fmt::format("force range must be > 0, got {}", task.force_max));
+  require(positive_finite(task.chi_x), fmt::format("chi_x must be > 0, got {}", task.chi_x));
+  require(positive_finite(task.chi_phi), fmt::format("chi_phi must be > 0, got {}", task.chi_phi));
+  require(positive_finite(task.max_test_error),
+          fmt::format("max_test_error must be > 0, got {}", task.max_test_error));
+  require(std::isfinite(task.w_p) && task.w_p >= 0 && task.w_p <= 1,
+          fmt::format("w_p must be in [0, 1], got {}", task.w_p));
+  require(task.n_learn >= 1, fmt::format("n_learn must be >= 1, got {}", task.n_learn));
+  require(task.max_episode_steps >= 1,
+          fmt::format("max episode length must be >= 1, got {}", task.max_episode_steps));
+  require(task.n_test >= 1, fmt::format("n_test must be >= 1, got {}", task.n_test));
+  require(std::isfinite(task.x_init) && task.x_init >= 0,
+          fmt::format("x_init must be >= 0, got {}", task.x_init));
+
+  // Every link alike: uniform scale of length and mass; inertia about the joint 0.5 m L^2.
+  const double m = o.link_mass * o.mass_scale;
+  const double L = o.link_length * o.length_scale;
+  link_.assign(n_, LinkParams{m, L, 0.5 * L, 0.5 * m * L * L});
+
+  // Closed-form coefficients (chain_dynamics.hpp): with mu_k = sum_{j>k} m_j,
+  //   a_k  = m_k l_c,k + L_k mu_k,
+  //   b_kk = I_k + L_k^2 mu_k,   b_kl = L_k a_l (k < l),  b symmetric.
+  total_mass_ = o.cart_mass;
+  for (const auto& l : link_) total_mass_ += l.mass;
+  a_.assign(n_, 0.0);
+  b_.assign(static_cast<size_t>(n_) * n_, 0.0);
+  friction_torque_.assign(n_, 0.0);
+  for (int k = 0; k < n_; ++k) {
+    double mu = 0;
+    for (int j = k + 1; j < n_; ++j) mu += link_[j].mass;
+    a_[k] = link_[k].mass * link_[k].com + link_[k].length * mu;
+    b_[k * n_ + k] = link_[k].inertia_joint + link_[k].length * link_[k].length * mu;
+    friction_torque_[k] = o.friction * link_[k].mass * o.gravity * link_[k].length;
+  }
+  for (int k = 0; k < n_; ++k)
+    for (int l = k + 1; l < n_; ++l) b_[k * n_ + l] = b_[l * n_ + k] = link_[k].length * a_[l];
+}
+
+double PendulumModel::tip_x(const double* s) const {
+  // phi > 0 is counter-clockwise, so a positive absolute angle moves the tip towards -x.
+  double theta = 0, x = s[0];
+  for (int j = 0; j < n_; ++j) {
+    theta += s[1 + j];
+    x -= link_[j].length * std::sin(theta);
+  }
+  return x;
+}
+
+double PendulumModel::kinetic_energy(const double* s) const {
+  const double* v = s + n_ + 1;
+  // Velocity of each centre of mass built link by link from the cart's.
+  double theta = 0, omega = 0, jx = v[0], jy = 0;  // joint velocity
+  double T = 0.5 * options_.cart_mass * v[0] * v[0];
+  for (int j = 0; j < n_; ++j) {
+    theta += s[1 + j];
+    omega += v[1 + j];
+    const auto& l = link_[j];
+    const double c = std::cos(theta), sn = std::sin(theta);
+    const double cx = jx - l.com * c * omega, cy = jy - l.com * sn * omega;
+    const double inertia_com = l.inertia_joint - l.mass * l.com * l.com;
+    T += 0.5 * l.mass * (cx * cx + cy * cy) + 0.5 * inertia_com * omega * omega;
+    jx -= l.length * c * omega;
+    jy -= l.length * sn * omega;
+  }
+  return T;
+}
+
+double PendulumModel::potential_energy(const double* s) const {
+  double theta = 0, y = 0, V = 0;
+  for (int j = 0; j < n_; ++j) {
+    theta += s[1 + j];
+    const auto& l = link_[j];
+    V += l.mass * options_.gravity * (y + l.com * std::cos(theta));
+    y += l.length * std::cos(theta);
+  }
+  return V;
+}
+
+std::vector<std::string> PendulumModel::state_names() const {
+  std::vector<std::string> names{"x"};
+  for (int j = 1; j <= n_; ++j) names.push_back(fmt::format("phi{}", j));
+  names.push_back("xdot");
+  for (int j = 1; j <= n_; ++j) names.push_back(fmt::format("phi{}dot", j));
+  return names;
+}
+
+std::string PendulumModel::describe() const {
+  std::string s = fmt::format("{}-link", n_);
+  if (options_.length_scale != 1.0) s += fmt::format(", length x{:g}", options_.length_scale);
+  if (options_.mass_scale != 1.0) s += fmt::format(", mass x{:g}", options_.mass_scale);
+  if (options_.friction != 0.0) s += fmt::format(", f_rel = {:g}", options_.friction);
+  return s;
+}
+
+}  // namespace nlinkrl

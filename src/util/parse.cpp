@@ -1,0 +1,63 @@
+#include "nlinkrl/util/parse.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+
+#include <fmt/format.h>
+
+#include "nlinkrl/util/error.hpp"
+
+namespace nlinkrl {
+namespace {
+
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r\n");
+  if (b == std::string::npos) return {};
+  const auto e = s.find_last_not_of(" \t\r\n");
+  return s.substr(b, e - b + 1);
+}
+
+}  // namespace
+
+double parse_double(const std::string& token, const std::string& what) {
+  const std::string t = trim(token);
+  if (t.empty()) throw UserError(fmt::format("{}: empty value", what));
+  errno = 0;
+  char* end = nullptr;
+  const double v = std::strtod(t.c_str(), &end);
+  if (end != t.c_str() + t.size() || errno == ERANGE || !std::isfinite(v))
+    throw UserError(fmt::format("{}: '{}' is not a finite number", what, t));
+  return v;
+}
+
+std::vector<double> parse_double_list(const std::string& text, const std::string& what) {
+  std::vector<double> out;
+  size_t start = 0;
+  while (true) {
+    const size_t comma = text.find(',', start);
+    out.push_back(parse_double(text.substr(start, comma - start), what));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
+std::vector<double> read_number_lines(const std::string& path, const std::string& what) {
+  std::ifstream in(path);
+  if (!in) throw UserError(fmt::format("{}: cannot read '{}'", what, path));
+  std::vector<double> out;
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    const std::string t = trim(line);
+    if (t.empty() || t[0] == '#') continue;
+    out.push_back(parse_double(t, fmt::format("{} '{}' line {}", what, path, number)));
+  }
+  if (in.bad()) throw UserError(fmt::format("{}: error reading '{}'", what, path));
+  return out;
+}
+
+}  // namespace nlinkrl

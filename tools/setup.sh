@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Installs every Debian package nlinkrl needs (idempotent: only what is missing).
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake
+  libtorch-dev libeigen3-dev libfmt-dev catch2 libcli11-dev libtomlplusplus-dev
+  nlohmann-json3-dev libbenchmark-dev
+  libopenblas0-pthread libopenblas-dev  # without it LibTorch uses the ~3x slower reference BLAS
+  libmujoco-dev                          # independent reference: tests and `nlinkrl bench env`
+  python3 python3-torch python3-numpy python3-matplotlib
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "setup: all ${#PACKAGES[@]} packages present"
+  exit 0
+fi
+if [ "$(id -u)" -ne 0 ]; then
+  echo "setup: missing packages: ${missing[*]}" >&2
+  echo "setup: run as root (or: sudo $0) to install them with apt-get" >&2
+  exit 1
+fi
+echo "setup: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+apt-get update -qq
+apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "setup: done"
