@@ -8,6 +8,11 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+# Vector units of the build machine (AVX2/FMA here) for Eigen's network and batch loops.
+option(NLINKRL_NATIVE "compile for the build machine's CPU (-march=native)" ON)
+if(NLINKRL_NATIVE)
+  add_compile_options(-march=native)
+endif()
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 # Every dependency is a Debian package (tools/setup.sh installs them).
@@ -73,3 +78,9 @@ if(MUJOCO_LIBRARY AND MUJOCO_INCLUDE_DIR)
 endif()
 include(Catch)
 catch_discover_tests(nlinkrl_tests)
+
+# Python interop: Debian's python3-torch loads a policy file and reproduces its forces.
+set(NLINKRL_INTEROP_POLICY "${CMAKE_SOURCE_DIR}/models/ppo_1link.pt")
+add_test(NAME python_torchscript_interop
+  COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/check_torchscript.py ${NLINKRL_INTEROP_POLICY}
+          --nlinkrl $<TARGET_FILE:nlinkrl>)

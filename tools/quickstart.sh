@@ -6,6 +6,7 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 "$root/tools/build.sh"
 bin="${NLINKRL_BUILD_DIR:-$root/build}/nlinkrl"
 out="$root/runs/quickstart"
+rm -rf "$out/train"
 mkdir -p "$out"
 
 echo "== 1-link pendulum released from phi1 = 0.05 rad, no control, 2 s =="
@@ -13,6 +14,15 @@ echo "== 1-link pendulum released from phi1 = 0.05 rad, no control, 2 s =="
 tail -n 1 "$out/simulate.csv"
 
 echo
+echo "== train the 1-link default (continuous PPO, seed 0) until the paper's evaluation passes =="
+"$bin" train --links 1 --seed 0 --out "$out/train"
+
+echo
+echo "== evaluate the exported policy on 50 fresh tests =="
+"$bin" eval "$out/train/policy.pt" --seed 2024 | tail -n 1
+
+echo
 echo "quickstart: done"
 echo "  trajectory:  $out/simulate.csv   (t,x,phi1,xdot,phi1dot per 0.02 s)"
+echo "  run:         $out/train/   (policy.pt, summary.json, progress.csv, config.toml, checkpoints/)"
 echo "  executable:  $bin   (try: $bin --help)"

@@ -12,6 +12,8 @@ int main(int argc, char** argv) {
   CLI::App app{"nlinkrl: PPO with curriculum learning for N-link inverted pendulums on a cart"};
   app.require_subcommand(1);
   cli::Runner run;
+  cli::add_train(app, run);
+  cli::add_eval(app, run);
   cli::add_simulate(app, run);
   cli::add_bench(app, run);
   try {
@@ -29,7 +31,10 @@ int main(int argc, char** argv) {
     fmt::print(stderr, "nlinkrl: error: {}\n", e.what());
     return 2;
   } catch (const std::exception& e) {
-    fmt::print(stderr, "nlinkrl: internal error: {}\n", e.what());
+    const std::string what = e.what();  // LibTorch appends a backtrace: keep the first line
+    const auto first = what.find_first_not_of("\n");
+    fmt::print(stderr, "nlinkrl: internal error: {}\n",
+               first == std::string::npos ? what : what.substr(first, what.find('\n', first) - first));
     return 1;
   }
 }

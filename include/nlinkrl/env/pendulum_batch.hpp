@@ -56,6 +56,8 @@ class PendulumBatch {
   void reset_done();
 
   std::mt19937_64& rng() { return rng_; }
+  // Restores a saved episode counter (training resume).
+  void set_episode_steps(int copy, int steps) { episode_steps_[copy] = steps; }
 
  private:
   const PendulumModel& model_;

@@ -1,0 +1,50 @@
+// The test protocol of paper 2.3, all tests as one batch: n_test tests of n_eval steps from
+// states uniform in +-x_init, no termination, deterministic controller. Test error
+// e = max_{i >= 3/4 n_eval} ||s_i||_inf; a test whose state blows up fails at once.
+// The evaluation passes when `required` tests (default all) have e < chi_test.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "nlinkrl/env/pendulum_model.hpp"
+#include "nlinkrl/env/spring_dampers.hpp"
+#include "nlinkrl/eval/controller.hpp"
+
+namespace nlinkrl {
+
+struct EvalProtocol {
+  int n_test = 50;
+  int n_eval = 5000;
+  double x_init = 0.05;
+  double max_test_error = 0.2;  // chi_test
+  int required = 0;             // 0 = all
+  double blowup = 100.0;        // ||s||_inf above this (or non-finite) fails at once
+  bool stop_early = false;      // stop as soon as the evaluation can no longer pass
+
+  static EvalProtocol from_task(const TaskParams& task);
+  int required_passes() const { return required > 0 ? required : n_test; }
+};
+
+struct EvalResult {
+  int tests = 0;
+  int passed = 0;
+  int failed = 0;                  // known failures (blow-up, or error above chi_test)
+  bool pass = false;
+  bool stopped_early = false;
+  int steps = 0;                   // steps simulated
+  std::vector<double> errors;      // per test e; +inf blown up; NaN not finished (early stop)
+  std::vector<std::uint8_t> blew_up;
+};
+
+// Initial states come from a PendulumBatch seeded with `seed` (reset_all), so the same
+// seed gives the same tests for any controller. The model is always the one given: callers
+// pass the unassisted system (no spring-dampers) for the paper's protocol.
+EvalResult evaluate(const PendulumModel& model, Controller& controller, const EvalProtocol& protocol,
+                    std::uint64_t seed);
+
+// The same protocol from given initial states (one row per test), e.g. a zone cell's.
+EvalResult evaluate_from(const PendulumModel& model, Controller& controller,
+                         const EvalProtocol& protocol, const Eigen::MatrixXd& initial_states);
+
+}  // namespace nlinkrl

@@ -1,0 +1,51 @@
+// Run-directory checkpoints: checkpoints/policy_<t>.pt (TorchScript controller) and
+// checkpoints/resume_<t>.json (networks, optimiser, RNG, counters, environment, curriculum),
+// both written atomically, the resume file last (it marks the checkpoint complete).
+// The newest `keep` checkpoints are kept.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <torch/script.h>
+
+namespace nlinkrl {
+
+struct ResumeState {
+  long timesteps = 0;
+  int rollouts = 0;
+  int evaluations = 0;
+  double last_loss = 0;
+  bool has_loss = false;
+  double wall_s = 0;
+  std::vector<float> params, adam_m, adam_v;
+  std::int64_t adam_steps = 0;
+  std::string rng_policy, rng_shuffle, rng_env;  // std::mt19937_64 states as text
+  std::vector<double> env_states;                // K x (2N+2), column-major as the batch
+  std::vector<int> episode_steps;
+  std::vector<std::uint8_t> episode_starts;
+  nlohmann::json curriculum;
+  bool success = false;
+
+  nlohmann::json to_json() const;
+  static ResumeState from_json(const nlohmann::json& j);
+};
+
+class CheckpointManager {
+ public:
+  CheckpointManager(std::string run_dir, int keep);
+  void save(const ResumeState& state, const torch::jit::Module& policy, const nlohmann::json& meta);
+  // The newest complete checkpoint, if any; UserError if it cannot be read.
+  std::optional<ResumeState> latest() const;
+  std::string checkpoint_dir() const { return run_dir_ + "/checkpoints"; }
+
+ private:
+  std::vector<long> saved_timesteps() const;
+  std::string run_dir_;
+  int keep_;
+};
+
+}  // namespace nlinkrl

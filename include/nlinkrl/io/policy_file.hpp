@@ -1,0 +1,57 @@
+// Policy files: TorchScript modules whose forward(states[B, 2N+2]) -> force[B, 1] (newtons,
+// within +-f_cart), carrying their metadata as the extra file "meta.json" (links, model
+// parameters, task, action scheme, timesteps, seed, version). Python's torch.jit.load reads
+// them unchanged: tools/check_torchscript.py.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+#include <torch/script.h>
+
+#include "nlinkrl/env/pendulum_model.hpp"
+#include "nlinkrl/eval/controller.hpp"
+#include "nlinkrl/rl/actor_critic.hpp"
+
+namespace nlinkrl {
+
+inline constexpr const char* kPolicyFormat = "nlinkrl-policy";
+inline constexpr int kPolicyFormatVersion = 1;
+
+// meta.json for a controller of `model`: kind ("ppo", "lqr", ...), action scheme, extras.
+nlohmann::json policy_meta(const PendulumModel& model, const std::string& kind, const std::string& action);
+// The model (and task) a policy was made for; throws UserError on missing or bad fields.
+PendulumModel model_from_meta(const nlohmann::json& meta);
+ModelOptions model_options_from_meta(const nlohmann::json& meta);
+TaskParams task_from_meta(const nlohmann::json& meta);
+
+// TorchScript module of the deterministic actor (mean clipped to [-1, 1] times f_cart, or
+// argmax of the two logits for the discrete scheme).
+torch::jit::Module actor_module(const ActorCritic& policy, double force_max);
+
+// Writes module + meta.json atomically (temporary name, then rename).
+void save_policy(const std::string& path, const torch::jit::Module& module, const nlohmann::json& meta);
+
+struct LoadedPolicy {
+  torch::jit::Module module;
+  nlohmann::json meta;
+};
+// Throws UserError with one line naming the problem: missing, truncated/corrupt, no meta.
+LoadedPolicy load_policy(const std::string& path);
+
+// UserError unless the policy controls an N-link system (meta and the network's input width).
+void require_links(const LoadedPolicy& policy, int links);
+
+// A loaded policy as a Controller (the profiling executor is switched off: small graphs).
+class TorchScriptController : public Controller {
+ public:
+  explicit TorchScriptController(torch::jit::Module module);
+  void forces(const Eigen::MatrixXd& states, Eigen::VectorXd& forces) override;
+
+ private:
+  torch::jit::Module module_;
+  Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rows_;
+};
+
+}  // namespace nlinkrl

@@ -1,0 +1,21 @@
+// The live actor as a deterministic Controller: the Gaussian mean clipped to [-1, 1] times
+// f_cart (continuous), or the more probable of -f_cart / +f_cart (discrete).
+#pragma once
+
+#include "nlinkrl/eval/controller.hpp"
+#include "nlinkrl/rl/actor_critic.hpp"
+
+namespace nlinkrl {
+
+class ActorController : public Controller {
+ public:
+  ActorController(const ActorCritic& policy, double force_max) : policy_(policy), force_max_(force_max) {}
+  void forces(const Eigen::MatrixXd& states, Eigen::VectorXd& forces) override;
+
+ private:
+  const ActorCritic& policy_;
+  double force_max_;
+  Eigen::MatrixXf obs_, out_;
+};
+
+}  // namespace nlinkrl

@@ -1,0 +1,74 @@
+// Separate actor and critic MLPs (2 x hidden, tanh), orthogonal init as in Stable-Baselines3:
+// gain sqrt(2) on hidden layers, 0.01 on the actor's output, 1 on the critic's. Continuous:
+// diagonal Gaussian with a state-independent log-std; discrete: two-way categorical (-f, +f).
+//
+// All weights live in ONE flat float tensor (`params`): the optimiser then works on one
+// tensor instead of 13, and the rollout/evaluation path reads the same memory through Eigen
+// maps without calling LibTorch at all (per-op overhead dominates networks this small).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+#include <torch/torch.h>
+
+namespace nlinkrl {
+
+class ActorCritic {
+ public:
+  ActorCritic(int obs_dim, int hidden, bool discrete, double log_std_init, std::uint64_t seed);
+
+  int obs_dim() const { return obs_dim_; }
+  int hidden() const { return hidden_; }
+  bool discrete() const { return discrete_; }
+  int actor_outputs() const { return discrete_ ? 2 : 1; }
+  torch::Tensor& params() { return params_; }
+  const torch::Tensor& params() const { return params_; }
+
+  // Training path (autograd), obs [B, D], actions [B, 1] (continuous: unclipped sample;
+  // discrete: index 0 = -f, 1 = +f).
+  struct Evaluation {
+    torch::Tensor log_prob, entropy, value;  // [B] each
+  };
+  Evaluation evaluate_actions(const torch::Tensor& obs, const torch::Tensor& actions) const;
+
+  // Inference path (no LibTorch): obs as D x B float columns.
+  // Actor output: Gaussian mean (continuous) or the two logits (discrete), outputs x B.
+  void actor_forward(const Eigen::Ref<const Eigen::MatrixXf>& obs, Eigen::MatrixXf& out) const;
+  void critic_forward(const Eigen::Ref<const Eigen::MatrixXf>& obs, Eigen::VectorXf& value) const;
+  float log_std() const;
+
+  // Analytic backpropagation through one MLP (the update's fast path; tests compare it with
+  // LibTorch's autograd). forward_train keeps the activations, backward accumulates
+  // d loss / d params into grad (flat, same layout as params) from d loss / d output.
+  struct Tape {
+    Eigen::MatrixXf x, h1, h2, out;
+  };
+  void forward_train(const Eigen::Ref<const Eigen::MatrixXf>& x, bool actor, Tape& tape) const;
+  void backward(const Tape& tape, bool actor, const Eigen::MatrixXf& d_out, float* grad) const;
+  std::int64_t log_std_offset() const { return log_std_offset_; }
+
+  // Layer tensors by name (actor.0.weight ...), views into params, for export.
+  struct Layer {
+    std::int64_t offset, rows, cols;  // weight [rows, cols] then bias [rows]
+  };
+  const std::vector<Layer>& actor_layers() const { return actor_; }
+  const std::vector<Layer>& critic_layers() const { return critic_; }
+  torch::Tensor weight(const Layer& l) const;
+  torch::Tensor bias(const Layer& l) const;
+
+ private:
+  torch::Tensor mlp(const torch::Tensor& x, const std::vector<Layer>& layers) const;
+  void mlp_eigen(const Eigen::Ref<const Eigen::MatrixXf>& x, const std::vector<Layer>& layers,
+                 Eigen::MatrixXf& out) const;
+
+  int obs_dim_, hidden_;
+  bool discrete_;
+  std::vector<Layer> actor_, critic_;
+  std::int64_t log_std_offset_ = -1;
+  torch::Tensor params_;
+  mutable Eigen::MatrixXf h1_, h2_, value_out_;  // inference scratch
+};
+
+}  // namespace nlinkrl

@@ -1,0 +1,76 @@
+// Proximal Policy Optimisation, the update half (Schulman et al. 2017; Stable-Baselines3's
+// PPO.train): n_epochs passes over the rollout in shuffled minibatches, clipped surrogate,
+// plain MSE value loss, advantages normalised per minibatch, gradient-norm clipping, Adam.
+#pragma once
+
+#include <cstdint>
+#include <random>
+
+#include <torch/torch.h>
+
+#include "nlinkrl/config/train_config.hpp"
+#include "nlinkrl/rl/actor_critic.hpp"
+#include "nlinkrl/rl/rollout_buffer.hpp"
+
+namespace nlinkrl {
+
+struct PpoLosses {
+  double loss = 0;          // the last minibatch's total loss (the paper's lambda_l test)
+  double policy_loss = 0;   // means over the last epoch's minibatches
+  double value_loss = 0;
+  double entropy = 0;
+  double approx_kl = 0;
+  double clip_fraction = 0;
+};
+
+// The three loss terms for one minibatch, exposed for tests.
+struct PpoLossTerms {
+  torch::Tensor policy_loss, value_loss, entropy_loss, loss, ratio;
+};
+PpoLossTerms ppo_loss(const torch::Tensor& log_prob, const torch::Tensor& old_log_prob,
+                      torch::Tensor advantages, const torch::Tensor& returns,
+                      const torch::Tensor& values, const torch::Tensor& entropy, const PpoConfig& c);
+
+// Adam on one flat parameter vector, numerically as torch.optim.Adam (betas 0.9, 0.999).
+class FlatAdam {
+ public:
+  FlatAdam(std::int64_t size, double lr, double eps);
+  void step(float* params, const float* grad);
+  Eigen::VectorXf& exp_avg() { return m_; }
+  Eigen::VectorXf& exp_avg_sq() { return v_; }
+  std::int64_t& steps() { return t_; }
+
+ private:
+  float lr_, eps_, beta1_ = 0.9f, beta2_ = 0.999f;
+  std::int64_t t_ = 0;
+  Eigen::VectorXf m_, v_;
+};
+
+// Loss terms and d loss / d params of one minibatch by analytic backpropagation (the fast
+// path; `ppo.backend = "torch"` takes LibTorch's autograd instead, and tests compare both).
+// obs: D x B columns; the other arrays have B entries; grad is overwritten.
+PpoLosses ppo_gradient(const ActorCritic& policy, const Eigen::Ref<const Eigen::MatrixXf>& obs,
+                       const float* actions, const float* old_log_prob, const float* advantages,
+                       const float* returns, const PpoConfig& c, Eigen::VectorXf& grad);
+// The same through LibTorch's autograd.
+PpoLosses ppo_gradient_autograd(ActorCritic& policy, const Eigen::Ref<const Eigen::MatrixXf>& obs,
+                                const float* actions, const float* old_log_prob, const float* advantages,
+                                const float* returns, const PpoConfig& c, Eigen::VectorXf& grad);
+
+class Ppo {
+ public:
+  Ppo(ActorCritic& policy, const PpoConfig& config);
+  // One update from a full buffer; the minibatch order comes from `rng`.
+  PpoLosses update(const RolloutBuffer& buffer, std::mt19937_64& rng);
+  FlatAdam& optimizer() { return adam_; }
+
+ private:
+  ActorCritic& policy_;
+  PpoConfig c_;
+  FlatAdam adam_;
+  Eigen::VectorXf grad_;
+  Eigen::MatrixXf mb_obs_;
+  std::vector<float> mb_act_, mb_old_, mb_adv_, mb_ret_;
+};
+
+}  // namespace nlinkrl

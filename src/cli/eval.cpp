@@ -1,0 +1,108 @@
+// nlinkrl eval: the paper's test protocol (2.3) on a policy file; the system and thresholds
+// come from the file's metadata, flags may override them.
+#include <cmath>
+#include <memory>
+#include <random>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "nlinkrl/eval/evaluator.hpp"
+#include "nlinkrl/io/policy_file.hpp"
+#include "nlinkrl/io/threads.hpp"
+#include "nlinkrl/util/atomic_file.hpp"
+#include "nlinkrl/util/error.hpp"
+
+namespace nlinkrl::cli {
+namespace {
+
+struct EvalFlags {
+  std::string policy, dump_actions;
+  int tests = 0, n_eval = 5000, required = 0, dump_count = 64;
+  std::uint64_t seed = 12345;
+  double max_test_error = 0, x_init = 0;
+  ModelOptions model;
+  bool json = false;
+};
+
+int run_eval(const EvalFlags& f, const CLI::App& app) {
+  use_threads(1);
+  LoadedPolicy loaded = load_policy(f.policy);
+  ModelOptions mo = model_options_from_meta(loaded.meta);
+  TaskParams task = task_from_meta(loaded.meta);
+  if (app.count("--length-scale")) mo.length_scale = f.model.length_scale;
+  if (app.count("--mass-scale")) mo.mass_scale = f.model.mass_scale;
+  if (app.count("--friction")) mo.friction = f.model.friction;
+  if (app.count("--substeps")) mo.substeps = f.model.substeps;
+  if (app.count("--max-test-error")) task.max_test_error = f.max_test_error;
+  if (app.count("--x-init")) task.x_init = f.x_init;
+  if (app.count("--tests")) task.n_test = f.tests;
+  if (task.n_test < 1) throw UserError(fmt::format("--tests must be >= 1, got {}", task.n_test));
+  const PendulumModel model(mo, task);
+  TorchScriptController controller(loaded.module);
+
+  if (!f.dump_actions.empty()) {
+    // A fixed batch of states (uniform in +-4 x_init from --seed) and the forces for them.
+    std::mt19937_64 rng(f.seed);
+    std::uniform_real_distribution<double> u(-4 * task.x_init, 4 * task.x_init);
+    Eigen::MatrixXd states(f.dump_count, model.state_dim());
+    for (int i = 0; i < states.size(); ++i) states.data()[i] = u(rng);
+    Eigen::VectorXd forces;
+    controller.forces(states, forces);
+    std::string csv;
+    for (const auto& n : model.state_names()) csv += n + ",";
+    csv += "force\n";
+    for (int r = 0; r < states.rows(); ++r) {
+      for (int c = 0; c < states.cols(); ++c) csv += fmt::format("{:.17g},", states(r, c));
+      csv += fmt::format("{:.9g}\n", forces[r]);
+    }
+    write_file_atomic(f.dump_actions, csv);
+  }
+
+  EvalProtocol p = EvalProtocol::from_task(task);
+  p.n_eval = f.n_eval;
+  p.required = f.required;
+  if (p.required > p.n_test) throw UserError(fmt::format("--required ({}) exceeds --tests ({})", p.required, p.n_test));
+  const EvalResult r = evaluate(model, controller, p, f.seed);
+  if (f.json) {
+    nlohmann::json errors = nlohmann::json::array();
+    for (double e : r.errors) errors.push_back(std::isfinite(e) ? nlohmann::json(e) : nlohmann::json(nullptr));
+    nlohmann::json j = {{"policy", f.policy}, {"system", model.describe()}, {"tests", r.tests},
+                        {"passed", r.passed}, {"required", p.required_passes()}, {"pass", r.pass},
+                        {"max_test_error", task.max_test_error}, {"n_eval", p.n_eval}, {"seed", f.seed},
+                        {"errors", errors}};
+    fmt::print("{}\n", j.dump());
+  } else {
+    fmt::print("{}: {} ({} tests of {} steps, chi_test = {:g}, seed {})\n", f.policy, model.describe(), r.tests,
+               p.n_eval, task.max_test_error, f.seed);
+    for (int k = 0; k < r.tests; ++k) {
+      const bool ok = std::isfinite(r.errors[k]) && r.errors[k] < task.max_test_error;
+      fmt::print("  test {:>3}: e = {:<12} {}\n", k + 1,
+                 r.blew_up[k] ? std::string("blew up") : fmt::format("{:.6g}", r.errors[k]), ok ? "pass" : "FAIL");
+    }
+    fmt::print("passed {}/{} (required {}): {}\n", r.passed, r.tests, p.required_passes(), r.pass ? "PASS" : "FAIL");
+  }
+  return 0;
+}
+
+}  // namespace
+
+void add_eval(CLI::App& root, Runner& run) {
+  auto f = std::make_shared<EvalFlags>();
+  auto* app = root.add_subcommand("eval", "run the paper's evaluation protocol on a policy file");
+  app->add_option("policy", f->policy, "TorchScript policy file (policy.pt)")->required();
+  app->add_option("--tests", f->tests, "number of tests (default: n_test of the policy's task)");
+  app->add_option("--seed", f->seed, "seed of the tests' initial states")->capture_default_str();
+  app->add_option("--n-eval", f->n_eval, "steps per test")->capture_default_str();
+  app->add_option("--required", f->required, "tests that must pass (default all)");
+  app->add_option("--max-test-error", f->max_test_error, "chi_test (default from the policy)");
+  app->add_option("--x-init", f->x_init, "initial states uniform in +-x_init (default from the policy)");
+  add_model_options(*app, f->model, false);
+  app->add_flag("--json", f->json, "one JSON object instead of the table");
+  app->add_option("--dump-actions", f->dump_actions, "write states and forces of a fixed batch as CSV");
+  app->add_option("--dump-count", f->dump_count, "states in the --dump-actions batch")->capture_default_str();
+  app->callback([f, app, &run] { run = [f, app] { return run_eval(*f, *app); }; });
+}
+
+}  // namespace nlinkrl::cli

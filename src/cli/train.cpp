@@ -1,0 +1,98 @@
+// nlinkrl train: PPO (+ curriculum) until the evaluation passes or the budget is spent.
+#include <filesystem>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "commands.hpp"
+#include "nlinkrl/io/threads.hpp"
+#include "nlinkrl/rl/trainer.hpp"
+#include "nlinkrl/util/error.hpp"
+
+namespace nlinkrl::cli {
+namespace {
+
+struct TrainFlags {
+  ModelOptions model;  // only the flags given are applied over the config
+  int links = 1;
+  std::uint64_t seed = 0;
+  std::string out, action, config_file, resume;
+  long max_steps = 0;
+  int copies = 1, threads = 1;
+  CurriculumConfig cl;
+  bool quiet = false;
+};
+
+}  // namespace
+
+void add_train(CLI::App& root, Runner& run) {
+  auto f = std::make_shared<TrainFlags>();
+  auto* app = root.add_subcommand("train", "train a PPO controller (paper 2.2-2.5); writes a run directory");
+  auto* links = app->add_option("--links", f->links, "number of pendulum links N")->capture_default_str();
+  auto* seed = app->add_option("--seed", f->seed, "seed of initial states, network init and sampling")->capture_default_str();
+  app->add_option("--out", f->out, "run directory (default runs/<links>link_seed<S>)");
+  auto* action = app->add_option("--action", f->action, "continuous | discrete (default continuous)")
+                     ->check(CLI::IsMember({"continuous", "discrete"}));
+  auto* max_steps = app->add_option("--max-steps", f->max_steps, "training budget in timesteps (default n_learn)");
+  auto* copies = app->add_option("--copies", f->copies, "environment copies stepped together (default 1)");
+  app->add_option("--config", f->config_file, "TOML file with any value of DESIGN's tables (flags override it)")
+      ->check(CLI::ExistingFile);
+  app->add_option("--resume", f->resume, "continue the run in this directory from its last checkpoint")
+      ->check(CLI::ExistingDirectory);
+  auto* substeps = app->add_option("--substeps", f->model.substeps, "RK4 steps per 0.02 s step");
+  auto* ls = app->add_option("--length-scale", f->model.length_scale, "scale of every link length");
+  auto* ms = app->add_option("--mass-scale", f->model.mass_scale, "scale of every link mass");
+  auto* fr = app->add_option("--friction", f->model.friction, "Coulomb joint friction f_rel");
+  auto* clv = app->add_option("--cl-values", f->cl.values, "curriculum control values c_cart,c_1..c_N (decay to 0)");
+  auto* cls = app->add_option("--cl-schedule", f->cl.schedule, "curriculum stages, e.g. \"1,8@5000;0.5,4@9000\"");
+  auto* cld = app->add_option("--cl-decay-steps", f->cl.decay_steps, "timestep at which --cl-values reach 0");
+  auto* clf = app->add_option("--cl-function", f->cl.function, "decay function")
+                  ->check(CLI::IsMember({"linear", "exponential", "quadratic", "sqrt", "discrete"}));
+  auto* clk = app->add_option("--cl-factor", f->cl.factor, "decay factor of the exponential function (0.005)");
+  auto* clz = app->add_option("--cl-damping", f->cl.damping, "damping ratio zeta [s]: d = zeta * k (0.1)");
+  auto* cla = app->add_flag("--cl-adaptive", f->cl.adaptive, "withdraw assistance on performance (docs/curriculum.md)");
+  app->add_option("--threads", f->threads, "LibTorch/OpenBLAS threads (1 keeps runs deterministic)")->capture_default_str();
+  app->add_flag("--quiet", f->quiet, "no progress lines");
+
+  app->callback([=, &run] {
+    run = [=] {
+      use_threads(f->threads);
+      std::string dir = f->out;
+      TrainConfig c;
+      if (!f->resume.empty()) {
+        dir = f->resume;
+        const std::string file = dir + "/config.toml";
+        if (!std::filesystem::exists(file)) throw UserError(fmt::format("'{}' has no config.toml", dir));
+        c = TrainConfig::from_toml_file(file);
+        if (links->count() && f->links != c.model.links)
+          throw UserError("--links cannot change on --resume");
+      } else if (!f->config_file.empty()) {
+        c = TrainConfig::from_toml_file(f->config_file, links->count() ? f->links : 0);
+      } else {
+        c = TrainConfig::defaults(f->links);
+      }
+      if (seed->count()) c.seed = f->seed;
+      if (action->count()) c.action = f->action;
+      if (max_steps->count()) c.max_steps = f->max_steps;
+      if (copies->count()) c.copies = f->copies;
+      if (substeps->count()) c.model.substeps = f->model.substeps;
+      if (ls->count()) c.model.length_scale = f->model.length_scale;
+      if (ms->count()) c.model.mass_scale = f->model.mass_scale;
+      if (fr->count()) c.model.friction = f->model.friction;
+      if (clv->count()) c.curriculum.values = f->cl.values;
+      if (cls->count()) c.curriculum.schedule = f->cl.schedule;
+      if (cld->count()) c.curriculum.decay_steps = f->cl.decay_steps;
+      if (clf->count()) c.curriculum.function = f->cl.function;
+      if (clk->count()) c.curriculum.factor = f->cl.factor;
+      if (clz->count()) c.curriculum.damping = f->cl.damping;
+      if (cla->count()) c.curriculum.adaptive = true;
+      if (dir.empty()) dir = fmt::format("runs/{}link_seed{}", c.model.links, c.seed);
+      TrainOptions opt;
+      opt.quiet = f->quiet;
+      train(c, dir, !f->resume.empty(), opt);
+      return 0;
+    };
+  });
+}
+
+}  // namespace nlinkrl::cli

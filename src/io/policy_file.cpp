@@ -1,0 +1,174 @@
+#include "nlinkrl/io/policy_file.hpp"
+
+#include <fstream>
+
+#include <fmt/format.h>
+#include <torch/csrc/jit/runtime/graph_executor.h>
+
+#include "nlinkrl/util/atomic_file.hpp"
+#include "nlinkrl/util/error.hpp"
+
+namespace nlinkrl {
+
+nlohmann::json policy_meta(const PendulumModel& model, const std::string& kind, const std::string& action) {
+  const auto& o = model.options();
+  const auto& t = model.task();
+  return {
+      {"format", kPolicyFormat},
+      {"format_version", kPolicyFormatVersion},
+      {"kind", kind},
+      {"action", action},
+      {"links", model.links()},
+      {"state_names", model.state_names()},
+      {"model",
+       {{"links", o.links}, {"cart_mass", o.cart_mass}, {"link_mass", o.link_mass},
+        {"link_length", o.link_length}, {"gravity", o.gravity}, {"length_scale", o.length_scale},
+        {"mass_scale", o.mass_scale}, {"friction", o.friction}, {"friction_eps", o.friction_eps},
+        {"substeps", o.substeps}, {"dt", o.dt}}},
+      {"task",
+       {{"force_max", t.force_max}, {"chi_x", t.chi_x}, {"chi_phi", t.chi_phi},
+        {"max_test_error", t.max_test_error}, {"w_p", t.w_p}, {"n_learn", t.n_learn},
+        {"max_episode_steps", t.max_episode_steps}, {"n_test", t.n_test}, {"x_init", t.x_init}}},
+  };
+}
+
+namespace {
+
+template <class T>
+T field(const nlohmann::json& j, const char* section, const char* key) {
+  try {
+    return j.at(section).at(key).get<T>();
+  } catch (const nlohmann::json::exception&) {
+    throw UserError(fmt::format("policy metadata lacks a valid {}.{}", section, key));
+  }
+}
+
+}  // namespace
+
+ModelOptions model_options_from_meta(const nlohmann::json& m) {
+  ModelOptions o;
+  o.links = field<int>(m, "model", "links");
+  o.cart_mass = field<double>(m, "model", "cart_mass");
+  o.link_mass = field<double>(m, "model", "link_mass");
+  o.link_length = field<double>(m, "model", "link_length");
+  o.gravity = field<double>(m, "model", "gravity");
+  o.length_scale = field<double>(m, "model", "length_scale");
+  o.mass_scale = field<double>(m, "model", "mass_scale");
+  o.friction = field<double>(m, "model", "friction");
+  o.friction_eps = field<double>(m, "model", "friction_eps");
+  o.substeps = field<int>(m, "model", "substeps");
+  o.dt = field<double>(m, "model", "dt");
+  return o;
+}
+
+TaskParams task_from_meta(const nlohmann::json& m) {
+  TaskParams t;
+  t.force_max = field<double>(m, "task", "force_max");
+  t.chi_x = field<double>(m, "task", "chi_x");
+  t.chi_phi = field<double>(m, "task", "chi_phi");
+  t.max_test_error = field<double>(m, "task", "max_test_error");
+  t.w_p = field<double>(m, "task", "w_p");
+  t.n_learn = field<int>(m, "task", "n_learn");
+  t.max_episode_steps = field<int>(m, "task", "max_episode_steps");
+  t.n_test = field<int>(m, "task", "n_test");
+  t.x_init = field<double>(m, "task", "x_init");
+  return t;
+}
+
+PendulumModel model_from_meta(const nlohmann::json& meta) {
+  return PendulumModel(model_options_from_meta(meta), task_from_meta(meta));
+}
+
+torch::jit::Module actor_module(const ActorCritic& policy, double force_max) {
+  torch::NoGradGuard no_grad;
+  torch::jit::Module m("NlinkrlActor");
+  const auto& layers = policy.actor_layers();
+  for (size_t i = 0; i < layers.size(); ++i) {
+    m.register_parameter(fmt::format("w{}", i), policy.weight(layers[i]).clone().detach(), false);
+    m.register_parameter(fmt::format("b{}", i), policy.bias(layers[i]).clone().detach(), false);
+  }
+  // Inside define() only torch.* functions resolve (no torch.nn.functional).
+  const std::string head = policy.discrete()
+      ? fmt::format("    i = torch.argmax(a, 1, True)\n"
+                    "    return (i.float() * 2.0 - 1.0) * {:.17g}\n", force_max)
+      : fmt::format("    return torch.clamp(a, -1.0, 1.0) * {:.17g}\n", force_max);
+  m.define(
+      "def forward(self, states):\n"
+      "    x = states.float()\n"
+      "    h = torch.tanh(torch.matmul(x, self.w0.t()) + self.b0)\n"
+      "    h = torch.tanh(torch.matmul(h, self.w1.t()) + self.b1)\n"
+      "    a = torch.matmul(h, self.w2.t()) + self.b2\n" + head);
+  m.eval();
+  return m;
+}
+
+void save_policy(const std::string& path, const torch::jit::Module& module, const nlohmann::json& meta) {
+  const std::string tmp = temporary_path_for(path);
+  try {
+    module.save(tmp, {{"meta.json", meta.dump(2)}});
+  } catch (const c10::Error& e) {
+    std::remove(tmp.c_str());
+    throw UserError(fmt::format("cannot write policy '{}'", path));
+  }
+  rename_over(tmp, path);
+}
+
+LoadedPolicy load_policy(const std::string& path) {
+  if (!std::ifstream(path).good()) throw UserError(fmt::format("policy file '{}' cannot be read", path));
+  LoadedPolicy p;
+  torch::jit::ExtraFilesMap extra{{"meta.json", ""}};
+  try {
+    p.module = torch::jit::load(path, c10::nullopt, extra);
+  } catch (const std::exception&) {
+    throw UserError(fmt::format("policy file '{}' is not a valid TorchScript file (truncated or corrupt?)", path));
+  }
+  if (extra["meta.json"].empty())
+    throw UserError(fmt::format("policy file '{}' has no meta.json: not an nlinkrl policy", path));
+  try {
+    p.meta = nlohmann::json::parse(extra["meta.json"]);
+  } catch (const nlohmann::json::exception&) {
+    throw UserError(fmt::format("policy file '{}': meta.json is not valid JSON", path));
+  }
+  if (p.meta.value("format", "") != kPolicyFormat)
+    throw UserError(fmt::format("policy file '{}': meta.json is not an nlinkrl policy's", path));
+  if (p.meta.value("format_version", 0) > kPolicyFormatVersion)
+    throw UserError(fmt::format("policy file '{}' has format version {} (this nlinkrl reads up to {})", path,
+                                p.meta.value("format_version", 0), kPolicyFormatVersion));
+  const PendulumModel model = model_from_meta(p.meta);  // validates the metadata now
+  p.module.eval();
+  // One probe call: a module whose input width or output shape does not fit the metadata
+  // is caught here with one line instead of deep inside an evaluation.
+  try {
+    torch::NoGradGuard no_grad;
+    const auto out = p.module.forward({torch::zeros({2, model.state_dim()})}).toTensor();
+    if (out.dim() != 2 || out.size(0) != 2 || out.size(1) != 1) throw std::runtime_error("shape");
+  } catch (const std::exception&) {
+    throw UserError(fmt::format("policy file '{}' does not map [B, {}] states to [B, 1] forces as its "
+                                "metadata ({} links) says", path, model.state_dim(), model.links()));
+  }
+  return p;
+}
+
+void require_links(const LoadedPolicy& policy, int links) {
+  const int have = policy.meta.value("links", 0);
+  if (have != links)
+    throw UserError(fmt::format("the policy controls a {}-link pendulum, not a {}-link one", have, links));
+}
+
+TorchScriptController::TorchScriptController(torch::jit::Module module) : module_(std::move(module)) {
+  // The profiling executor makes the first calls slow; these graphs are tiny.
+  torch::jit::getProfilingMode() = false;
+  torch::jit::getExecutorMode() = false;
+}
+
+void TorchScriptController::forces(const Eigen::MatrixXd& states, Eigen::VectorXd& forces) {
+  torch::NoGradGuard no_grad;
+  rows_ = states.cast<float>();
+  const auto input = torch::from_blob(rows_.data(), {rows_.rows(), rows_.cols()}, torch::kFloat32);
+  const torch::Tensor out = module_.forward({input}).toTensor().to(torch::kFloat64).contiguous();
+  if (out.numel() != states.rows())
+    throw UserError(fmt::format("policy returned {} forces for {} states", out.numel(), states.rows()));
+  forces = Eigen::Map<const Eigen::VectorXd>(out.data_ptr<double>(), states.rows());
+}
+
+}  // namespace nlinkrl

@@ -1,0 +1,89 @@
+// The nlinkrl executable as a user runs it: output format and exit codes.
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <sys/wait.h>
+
+#include <catch2/catch.hpp>
+
+namespace {
+
+struct Result {
+  int code;
+  std::string out;
+};
+
+Result run(const std::string& args) {
+  const std::string cmd = std::string(NLINKRL_BINARY) + " " + args + " 2>&1";
+  Result r{-1, ""};
+  FILE* p = popen(cmd.c_str(), "r");
+  REQUIRE(p != nullptr);
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+int lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("simulate prints the trajectory as CSV", "[cli][simulate]") {
+  const auto r = run("simulate --links 2 --state=0,0.05,0,0,0,0 --steps 10");
+  REQUIRE(r.code == 0);
+  CHECK(r.out.rfind("t,x,phi1,phi2,xdot,phi1dot,phi2dot\n0,0,0.05,0,0,0,0\n", 0) == 0);
+  CHECK(lines(r.out) == 12);  // header, t = 0, 10 steps
+  CHECK(r.out.find("\n0.2,") != std::string::npos);  // last row at t = 10 * 0.02 s
+}
+
+TEST_CASE("simulate follows a force file", "[cli][simulate]") {
+  const std::string path = "/tmp/nlinkrl-test-forces-" + std::to_string(::getpid()) + ".csv";
+  std::ofstream(path) << "1.0\n1.0\n-2.5\n";
+  const auto r = run("simulate --force-csv " + path);
+  CHECK(r.code == 0);
+  CHECK(lines(r.out) == 5);  // steps default to the file's length
+  const auto push = run("simulate --force 1 --steps 2"), pull = run("simulate --force -1 --steps 2");
+  CHECK(push.out != pull.out);
+  CHECK(run("simulate --force-csv " + path + " --steps 10").code == 2);  // more steps than forces
+  std::remove(path.c_str());
+}
+
+TEST_CASE("simulate rejects bad input with one line and exit code 2", "[cli][simulate][errors]") {
+  for (const std::string& args : {"simulate --links 1 --state 0,0,0", "simulate --state=0,abc,0,0",
+                                  "simulate --force-csv /nonexistent/forces.csv", "simulate --links 0",
+                                  "simulate --steps nope", "simulate --force nan"}) {
+    const auto r = run(args);
+    INFO(args << " -> " << r.out);
+    CHECK(r.code == 2);
+    CHECK(lines(r.out) == 1);
+    CHECK(r.out.rfind("nlinkrl: error:", 0) == 0);
+  }
+}
+
+TEST_CASE("every command has --help", "[cli]") {
+  for (const std::string& cmd : {"", "simulate", "train", "eval", "bench", "bench env"}) {
+    const auto r = run(cmd + " --help");
+    INFO(cmd);
+    CHECK(r.code == 0);
+    CHECK(r.out.find("Usage") != std::string::npos);
+  }
+}
+
+TEST_CASE("eval rejects a missing or corrupt policy with one line", "[cli][eval][errors]") {
+  const std::string path = "/tmp/nlinkrl-test-corrupt-" + std::to_string(::getpid()) + ".pt";
+  std::ofstream(path) << "PK\x03\x04 not really a zip";
+  for (const std::string& args : {"eval " + path, std::string("eval /nonexistent/policy.pt")}) {
+    const auto r = run(args);
+    INFO(r.out);
+    CHECK(r.code == 2);
+    CHECK(lines(r.out) == 1);
+  }
+  std::remove(path.c_str());
+}

@@ -1,0 +1,102 @@
+// The curriculum's coefficients acting on the pendulum: static deflection of the cart spring,
+// a joint spring holding the link, and the exact unassisted system after the last stage.
+#include <cmath>
+
+#include <catch2/catch.hpp>
+
+#include "nlinkrl/curriculum/curriculum.hpp"
+#include "nlinkrl/env/pendulum_batch.hpp"
+
+using namespace nlinkrl;
+
+namespace {
+PendulumModel model_of(int links) {
+  ModelOptions o;
+  o.links = links;
+  return PendulumModel(o);
+}
+
+bool bit_identical(const PendulumBatch& a, const PendulumBatch& b) {
+  return (a.states().array() == b.states().array()).all() &&
+         (a.rewards().array() == b.rewards().array()).all() && a.terminated() == b.terminated() &&
+         a.truncated() == b.truncated();
+}
+}  // namespace
+
+TEST_CASE("after the last stage stepping is bit-identical to no curriculum", "[curriculum]") {
+  for (int links : {1, 2}) {
+    INFO("links = " << links);
+    const PendulumModel model = model_of(links);
+    const long T = 50;
+    const Curriculum cl(Schedule::from_values(links == 1 ? "1,8" : "1,16,4", T, links));
+    PendulumBatch with(model, 3, 11), without(model, 3, 11), still_assisted(model, 3, 11);
+    with.reset_all();
+    without.reset_all();
+    still_assisted.reset_all();
+    REQUIRE(bit_identical(with, without));
+    // `with` held springs before the end, so switching back to the unassisted path is tested.
+    with.set_spring_dampers(cl.coefficients(0));
+    still_assisted.set_spring_dampers(cl.coefficients(T - 1));
+    SpringDampers sd;
+    bool same = true;
+    for (int i = 0; i < 100; ++i) {
+      const long t = T + i;
+      cl.coefficients(t, sd);
+      REQUIRE(cl.finished(t));
+      REQUIRE(sd.all_zero());
+      with.set_spring_dampers(sd);
+      double forces[3];
+      for (int k = 0; k < 3; ++k) forces[k] = 2.0 * std::sin(0.1 * i + k);
+      with.step(forces);
+      without.step(forces);
+      still_assisted.step(forces);
+      same = same && bit_identical(with, without);
+    }
+    CHECK(same);
+    // The check can fail: the weakest spring before the end already changes the motion.
+    CHECK_FALSE(bit_identical(still_assisted, without));
+  }
+}
+
+TEST_CASE("cart spring deflects by F / k0 under a constant force", "[curriculum]") {
+  // k0 = 50 N/m, d0 = 5 N s/m on the cart; the joint spring k1 = 5 > m g l_c = 0.4905 N m
+  // (d1 = 0.5) holds the otherwise unstable link, so the rest state is x = F / k0, phi = 0.
+  const PendulumModel model = model_of(1);
+  const Curriculum cl(Schedule::from_values("50,5", 1000), DecayFunction::exponential, 0.005, 0.1);
+  const SpringDampers sd = cl.coefficients(0);
+  REQUIRE(sd.stiffness == std::vector<double>{50, 5});
+  REQUIRE(sd.damping[0] == Approx(5.0));
+  PendulumBatch batch(model, 1);
+  batch.set_spring_dampers(sd);
+  const double F = 2.0;
+  for (int i = 0; i < 1500; ++i) batch.integrate(&F);  // 30 s
+  const auto s = batch.states().row(0);
+  CHECK(s(0) == Approx(F / 50.0).margin(1e-3));  // +0.04 m: the spring pulls against F
+  CHECK(std::abs(s(1)) < 1e-3);
+  CHECK(std::abs(s(2)) < 1e-3);
+  CHECK(std::abs(s(3)) < 1e-3);
+}
+
+TEST_CASE("a joint spring above m g l_c from the curriculum holds one link upright", "[curriculum]") {
+  const PendulumModel model = model_of(1);
+  const double mglc = 0.1 * 9.81 * 0.5;  // 0.4905 N m: the gravity torque per radian
+  // Linear from k1 = 1 N m/rad to 0 at t = 1000: at t = 0 it holds, at t = 600 (k1 = 0.4) not.
+  const Curriculum cl(Schedule::from_values("0,1", 1000), DecayFunction::linear);
+  auto worst_angle = [&](long t) {
+    PendulumBatch batch(model, 1);
+    batch.set_spring_dampers(cl.coefficients(t));
+    batch.states()(0, 1) = 0.05;
+    const double zero = 0;
+    double worst = 0;
+    for (int i = 0; i < 1500 && worst < 1.0; ++i) {  // 30 s without control
+      batch.integrate(&zero);
+      worst = std::max(worst, std::abs(batch.states()(0, 1)));
+    }
+    return worst;
+  };
+  REQUIRE(cl.coefficients(0).stiffness[1] > mglc);
+  CHECK(worst_angle(0) < 0.06);
+  CHECK(worst_angle(0) < model.task().chi_phi);
+  REQUIRE(cl.coefficients(600).stiffness[1] < mglc);
+  CHECK(worst_angle(600) > 1.0);
+}

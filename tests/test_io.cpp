@@ -1,0 +1,145 @@
+// Policy files, checkpoints and configuration: round trips and one-line errors.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <catch2/catch.hpp>
+
+#include "nlinkrl/config/train_config.hpp"
+#include "nlinkrl/io/policy_file.hpp"
+#include "nlinkrl/rl/actor_controller.hpp"
+#include "nlinkrl/util/error.hpp"
+
+using namespace nlinkrl;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string temp_dir(const std::string& name) {
+  const auto dir = fs::temp_directory_path() / ("nlinkrl-test-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir.string();
+}
+
+std::string write_text(const std::string& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+  return path;
+}
+
+std::string one_line(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const UserError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+struct SavedPolicy {
+  std::string path;
+  ActorCritic policy;
+  PendulumModel model;
+};
+
+SavedPolicy save_one(const std::string& dir, int links, bool discrete = false) {
+  ModelOptions o;
+  o.links = links;
+  PendulumModel model(o);
+  ActorCritic policy(model.state_dim(), 64, discrete, 0.0, 3);
+  {  // make the output layer matter (orthogonal init scales it by 0.01)
+    torch::NoGradGuard g;
+    policy.weight(policy.actor_layers()[2]).mul_(100);
+  }
+  const std::string path = dir + "/policy.pt";
+  save_policy(path, actor_module(policy, model.task().force_max),
+              policy_meta(model, "ppo", discrete ? "discrete" : "continuous"));
+  return {path, std::move(policy), model};
+}
+
+}  // namespace
+
+TEST_CASE("a saved and reloaded controller gives identical forces", "[io][policy]") {
+  const std::string dir = temp_dir("policy");
+  for (bool discrete : {false, true}) {
+    auto saved = save_one(dir, 2, discrete);
+    const auto model = saved.model;
+    Eigen::MatrixXd states = Eigen::MatrixXd::Random(40, model.state_dim()) * 0.3;
+    Eigen::VectorXd before, after, live;
+    TorchScriptController in_memory(actor_module(saved.policy, model.task().force_max));
+    in_memory.forces(states, before);
+    LoadedPolicy loaded = load_policy(saved.path);
+    TorchScriptController reloaded(loaded.module);
+    reloaded.forces(states, after);
+    CHECK(before == after);  // bit for bit
+    ActorController actor(saved.policy, model.task().force_max);
+    actor.forces(states, live);
+    CHECK((live - after).cwiseAbs().maxCoeff() < 1e-4);  // Eigen vs LibTorch float paths
+    CHECK(after.cwiseAbs().maxCoeff() <= model.task().force_max);
+    CHECK(after.cwiseAbs().maxCoeff() > 0.1);  // not a constant zero
+    CHECK(loaded.meta["links"] == 2);
+    CHECK(loaded.meta["action"] == (discrete ? "discrete" : "continuous"));
+    CHECK(model_from_meta(loaded.meta).task().force_max == 40.0);
+  }
+}
+
+TEST_CASE("bad policy files give one-line errors", "[io][policy][errors]") {
+  const std::string dir = temp_dir("badpolicy");
+  auto saved = save_one(dir, 1);
+  std::ifstream in(saved.path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  REQUIRE(bytes.size() > 1000);
+
+  std::string e = one_line([&] { load_policy(dir + "/missing.pt"); });
+  CHECK_THAT(e, Catch::Contains("cannot be read"));
+  e = one_line([&] { load_policy(write_text(dir + "/truncated.pt", bytes.substr(0, bytes.size() / 2))); });
+  CHECK_THAT(e, Catch::Contains("not a valid TorchScript file"));
+  e = one_line([&] { load_policy(write_text(dir + "/garbage.pt", "this is not a zip archive")); });
+  CHECK_THAT(e, Catch::Contains("not a valid TorchScript file"));
+  for (const std::string& msg : {e}) CHECK(msg.find('\n') == std::string::npos);
+
+  // A module without meta.json is not an nlinkrl policy.
+  torch::jit::Module m("Bare");
+  m.define("def forward(self, x):\n    return x\n");
+  m.save(dir + "/bare.pt");
+  CHECK_THAT(one_line([&] { load_policy(dir + "/bare.pt"); }), Catch::Contains("no meta.json"));
+
+  // Metadata that claims 2 links on a network made for 1 link.
+  ModelOptions two;
+  two.links = 2;
+  save_policy(dir + "/lying.pt", actor_module(saved.policy, 12.0), policy_meta(PendulumModel(two), "ppo", "continuous"));
+  CHECK_THAT(one_line([&] { load_policy(dir + "/lying.pt"); }), Catch::Contains("does not map [B, 6]"));
+
+  // The right file for the wrong system.
+  const auto loaded = load_policy(saved.path);
+  CHECK_THAT(one_line([&] { require_links(loaded, 3); }), Catch::Contains("1-link pendulum, not a 3-link"));
+  CHECK_NOTHROW(require_links(loaded, 1));
+}
+
+TEST_CASE("configuration files: defaults, overrides and one-line errors", "[io][config]") {
+  const std::string dir = temp_dir("config");
+  const auto good = write_text(dir + "/good.toml",
+                               "[model]\nlinks = 2\n[ppo]\nlearning_rate = 3e-4\n[run]\nseed = 9\n");
+  const TrainConfig c = TrainConfig::from_toml_file(good);
+  CHECK(c.model.links == 2);
+  CHECK(c.task.force_max == 40.0);  // task defaults follow the links
+  CHECK(c.ppo.learning_rate == 3e-4);
+  CHECK(c.seed == 9);
+  CHECK(c.rollout_steps() == 1536);
+
+  // The resolved config round-trips.
+  const auto resolved = write_text(dir + "/resolved.toml", c.to_toml());
+  const TrainConfig r = TrainConfig::from_toml_file(resolved);
+  CHECK(r.to_toml() == c.to_toml());
+
+  auto error_of = [&](const std::string& text) {
+    return one_line([&] { TrainConfig::from_toml_file(write_text(dir + "/bad.toml", text)); });
+  };
+  CHECK_THAT(error_of("[ppo]\nlearning_rat = 1e-3\n"), Catch::Contains("unknown key [ppo] learning_rat"));
+  CHECK_THAT(error_of("[ppo]\ngamma = 1.5\n"), Catch::Contains("ppo.gamma must be in (0, 1]"));
+  CHECK_THAT(error_of("[ppo]\nbatch_size = \"big\"\n"), Catch::Contains("must be an integer"));
+  CHECK_THAT(error_of("[task]\nforce_max = -3\n"), Catch::Contains("force range must be > 0"));
+  CHECK_THAT(error_of("[nonsense]\nx = 1\n"), Catch::Contains("unknown key [nonsense] x"));
+  CHECK_THAT(error_of("[ppo\n"), Catch::Contains("bad.toml:"));
+  CHECK_THAT(error_of("[run]\naction = \"both\"\n"), Catch::Contains("continuous or discrete"));
+}

@@ -1,0 +1,97 @@
+// Whole trainings: learning is checked by its outcome (the evaluation protocol passes) and
+// a stopped-and-resumed run must equal an uninterrupted one.
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <catch2/catch.hpp>
+
+#include "nlinkrl/eval/evaluator.hpp"
+#include "nlinkrl/io/checkpoint_manager.hpp"
+#include "nlinkrl/io/policy_file.hpp"
+#include "nlinkrl/io/threads.hpp"
+#include "nlinkrl/rl/trainer.hpp"
+
+using namespace nlinkrl;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string fresh_dir(const std::string& name) {
+  const auto dir = fs::temp_directory_path() / ("nlinkrl-train-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  return dir.string();
+}
+
+// progress.csv without the wall-clock columns (wall_s, steps_per_s).
+std::vector<std::string> deterministic_rows(const std::string& dir) {
+  std::ifstream in(dir + "/progress.csv");
+  std::vector<std::string> rows;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream s(line);
+    std::string cell;
+    while (std::getline(s, cell, ',')) cells.push_back(cell);
+    cells.resize(cells.size() - 2);
+    std::string joined;
+    for (const auto& c : cells) joined += c + ",";
+    rows.push_back(joined);
+  }
+  return rows;
+}
+
+TrainConfig small_config() {
+  TrainConfig c = TrainConfig::defaults(1);
+  c.seed = 3;
+  c.eval.reeval_sets = 0;
+  c.checkpoint_every = 2;
+  return c;
+}
+
+}  // namespace
+
+TEST_CASE("a run stopped at 4096 steps and resumed to 8192 equals an uninterrupted run", "[train][resume]") {
+  use_threads(1);
+  const std::string a = fresh_dir("resumed"), b = fresh_dir("straight");
+  TrainConfig c = small_config();
+  c.max_steps = 4096;
+  train(c, a, false, {true});
+  c.max_steps = 8192;
+  train(c, a, true, {true});
+  train(c, b, false, {true});
+
+  const auto ra = deterministic_rows(a), rb = deterministic_rows(b);
+  REQUIRE(rb.size() == 1 + 7);  // header + ceil(8192 / 1280) rollouts
+  CHECK(ra == rb);
+  const auto sa = CheckpointManager(a, 3).latest(), sb = CheckpointManager(b, 3).latest();
+  REQUIRE(sa);
+  REQUIRE(sb);
+  CHECK(sa->timesteps == 8960);
+  CHECK(sa->params == sb->params);
+  CHECK(sa->adam_v == sb->adam_v);
+  CHECK(sa->env_states == sb->env_states);
+  // A third run with another seed differs (the comparison above can fail).
+  c.seed = 4;
+  const std::string other = fresh_dir("other");
+  train(c, other, false, {true});
+  CHECK(CheckpointManager(other, 3).latest()->params != sb->params);
+}
+
+TEST_CASE("1-link continuous PPO learns to pass the paper's evaluation", "[train][learning]") {
+  use_threads(1);
+  const std::string dir = fresh_dir("learn1");
+  TrainConfig c = TrainConfig::defaults(1);
+  c.seed = 1;
+  c.eval.reeval_sets = 1;
+  const auto summary = train(c, dir, false, {true});
+  CHECK(summary["success"] == true);
+  CHECK(summary["timesteps"].get<long>() <= 80000);
+  // Independently of the trainer: the exported file passes a fresh evaluation.
+  const auto loaded = load_policy(dir + "/policy.pt");
+  TorchScriptController controller(loaded.module);
+  const PendulumModel model = model_from_meta(loaded.meta);
+  const EvalResult r = evaluate(model, controller, EvalProtocol::from_task(model.task()), 4242);
+  INFO("fresh evaluation passed " << r.passed << "/" << r.tests);
+  CHECK(r.passed >= r.tests - 1);
+}
