@@ -29,7 +29,8 @@ find_package(Catch2 2 REQUIRED)
 find_library(MUJOCO_LIBRARY NAMES mujoco)
 find_path(MUJOCO_INCLUDE_DIR NAMES mujoco/mujoco.h)
 
-set(NLINKRL_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter)
+set(NLINKRL_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter
+  -Wno-maybe-uninitialized)  # GCC 12 false positives inside its AVX-512 intrinsics
 
 # Parts without LibTorch (plain Eigen): env, curriculum, config, util.
 file(GLOB_RECURSE NLINKRL_CORE_SOURCES CONFIGURE_DEPENDS

@@ -33,7 +33,10 @@ class JsonLinesReporter : public benchmark::BenchmarkReporter {
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const auto& run : runs) {
       if (run.run_type != Run::RT_Iteration) continue;
-      const std::string name = run.run_name.str();
+      std::string name = run.run_name.str();
+      const std::string suffix = "/real_time";  // added by UseRealTime()
+      if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0)
+        name.resize(name.size() - suffix.size());
       if (run.error_occurred) {
         fmt::print(stderr, "nlinkrl bench: {} failed: {}\n", name, run.error_message);
         continue;
@@ -83,6 +86,7 @@ int run_bench(const std::string& part, const BenchOptions& o) {
   if (o.repetitions < 1) throw UserError(fmt::format("--repetitions must be >= 1, got {}", o.repetitions));
   if (!(o.min_time > 0)) throw UserError(fmt::format("--min-time must be > 0, got {}", o.min_time));
   if (part == "env") register_env_benchmarks();
+  if (part == "ppo") register_ppo_benchmarks();
   std::vector<std::string> args{"nlinkrl-bench", fmt::format("--benchmark_repetitions={}", o.repetitions),
                                 fmt::format("--benchmark_min_time={}", o.min_time),
                                 fmt::format("--benchmark_filter={}", o.filter)};
@@ -112,7 +116,8 @@ void add_bench(CLI::App& root, Runner& run) {
   auto* app = root.add_subcommand("bench", "speed benchmarks (Google Benchmark), medians over repetitions");
   app->require_subcommand(1);
   for (const auto& [part, what] : std::vector<std::pair<std::string, std::string>>{
-           {"env", "environment copy-steps per second, and MuJoCo's on the same model"}}) {
+           {"env", "environment copy-steps per second, and MuJoCo's on the same model"},
+           {"ppo", "rollout steps/s, PPO minibatch update time, evaluation time, curriculum cost"}}) {
     auto* sub = app->add_subcommand(part, what);
     sub->add_flag("--json", o->json, "one JSON object per line");
     sub->add_option("--repetitions", o->repetitions, "repetitions per benchmark (median reported)")

@@ -17,5 +17,6 @@ void register_bench(const std::string& name, nlohmann::json fields,
 
 // The parts, each registering its benchmarks (bench_<part>.cpp).
 void register_env_benchmarks();
+void register_ppo_benchmarks();  // ppo, evaluation and curriculum figures
 
 }  // namespace nlinkrl::cli

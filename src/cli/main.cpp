@@ -14,6 +14,8 @@ int main(int argc, char** argv) {
   cli::Runner run;
   cli::add_train(app, run);
   cli::add_eval(app, run);
+  cli::add_zone(app, run);
+  cli::add_lqr(app, run);
   cli::add_simulate(app, run);
   cli::add_bench(app, run);
   try {

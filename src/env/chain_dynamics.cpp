@@ -1,15 +1,112 @@
 #include "nlinkrl/env/chain_dynamics.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <type_traits>
 
 namespace nlinkrl {
+namespace {
+
+// kLanes copies side by side in one vector register (GCC/Clang vector extension). Every
+// operation is element-wise IEEE arithmetic, so each lane rounds exactly like the scalar
+// expression would (the core library is built with -ffp-contract=off: no fused multiply-add).
+constexpr int kLanes = 2;
+typedef double Lanes __attribute__((vector_size(kLanes * sizeof(double))));
+typedef long long LaneBits __attribute__((vector_size(kLanes * sizeof(double))));  // their bits
+
+constexpr long long kAbsMask = 0x7fffffffffffffff;  // all bits but the sign
+
+// sin and cos of every lane, within 0.8 ulp of the exact values (libm's are within 0.52) for
+// |x| < kSinCosRange; outside (or not finite) the caller falls back to libm.
+constexpr double kSinCosRange = 65536.0;
+inline void sincos_lanes(Lanes x, Lanes& sin_x, Lanes& cos_x) {
+  // x = q pi/2 + r with the integer q = round(2x/pi), |r| <= pi/4 (plus rounding): adding
+  // 1.5 * 2^52 rounds to an integer and leaves q mod 4 in the low bits of the mantissa.
+  constexpr double kShift = 6755399441055744.0;
+  constexpr double kTwoOverPi = 6.36619772367581382433e-01;
+  // pi/2 split in parts of 33 bits (fdlibm's pio2_1, pio2_2, pio2_3) and the rest, so that
+  // q * part is exact for |q| < 2^20.
+  constexpr double kPio2_1 = 1.57079632673412561417e+00;
+  constexpr double kPio2_2 = 6.07710050630396597660e-11;
+  constexpr double kPio2_3 = 2.02226624871116645580e-21;
+  constexpr double kPio2_3t = 8.47842766036889956997e-32;
+  const Lanes t = x * kTwoOverPi + kShift;
+  const Lanes q = t - kShift;
+  const LaneBits quadrant = (LaneBits)t;
+  // r as the unevaluated sum hi + lo (Cody-Waite).
+  const Lanes r1 = x - q * kPio2_1;  // exact
+  const Lanes p2 = q * kPio2_2;      // exact
+  const Lanes r2 = r1 - p2;
+  const Lanes e = ((r1 - r2) - p2) - (q * kPio2_3 + q * kPio2_3t);
+  const Lanes hi = r2 + e, lo = (r2 - hi) + e;
+  // Minimax polynomials on [-pi/4, pi/4] with the first-order correction for lo
+  // (fdlibm's __kernel_sin and __kernel_cos, as in FreeBSD's k_sin.c and k_cos.c).
+  constexpr double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
+                   S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
+                   S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
+  constexpr double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
+                   C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
+                   C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
+  const Lanes z = hi * hi, w = z * z, v = z * hi;
+  const Lanes ps = (S2 + z * (S3 + z * S4)) + z * w * (S5 + z * S6);
+  const Lanes s = hi - ((z * (0.5 * lo - v * ps) - lo) - v * S1);
+  const Lanes pc = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+  const Lanes hz = 0.5 * z, one_hz = 1.0 - hz;
+  const Lanes c = one_hz + (((1.0 - one_hz) - hz) + (z * pc - hi * lo));
+  // By quadrant q mod 4: sin x = s, c, -s, -c and cos x = c, -s, -c, s.
+  // (Plain bit operations: SSE2 has no 64-bit integer compare or blend.)
+  const LaneBits swap = -(quadrant & 1);  // all ones for odd q
+  const LaneBits sin_sign = (quadrant & 2) << 62;
+  const LaneBits cos_sign = ((quadrant + 1) & 2) << 62;
+  const LaneBits sb = (LaneBits)s, cb = (LaneBits)c;
+  sin_x = (Lanes)(((cb & swap) | (sb & ~swap)) ^ sin_sign);
+  cos_x = (Lanes)(((sb & swap) | (cb & ~swap)) ^ cos_sign);
+}
+
+template <typename V>
+inline V splat(double x) {
+  if constexpr (std::is_same_v<V, double>) {
+    return x;
+  } else {
+    V v;
+    for (int i = 0; i < kLanes; ++i) v[i] = x;
+    return v;
+  }
+}
+
+// The values of copies k..k+n-1 (n <= lanes of V); lanes beyond n are zero.
+template <typename V>
+inline V load(const double* p, int n) {
+  if constexpr (std::is_same_v<V, double>) {
+    return *p;
+  } else {
+    V v{};
+    if (n == kLanes) std::memcpy(&v, p, sizeof v);
+    else for (int i = 0; i < n; ++i) v[i] = p[i];
+    return v;
+  }
+}
+
+template <typename V>
+inline void store(double* p, V v, int n) {
+  if constexpr (std::is_same_v<V, double>) {
+    *p = v;
+  } else {
+    if (n == kLanes) std::memcpy(p, &v, sizeof v);
+    else for (int i = 0; i < n; ++i) p[i] = v[i];
+  }
+}
+
+}  // namespace
 
 ChainDynamics::ChainDynamics(const PendulumModel& model, int copies)
-    : model_(model), n_(model.links()), k_(copies) {
-  const size_t nk = static_cast<size_t>(n_) * k_;
-  sin_.resize(nk);
-  cos_.resize(nk);
-  omega_.resize(nk);
+    : model_(model), n_(model.links()), k_(copies),
+      padded_((copies + kLanes - 1) / kLanes * kLanes) {
+  // Padding lanes hold the angle 0 (and no friction) forever: finite, never read back.
+  const size_t nk = static_cast<size_t>(n_) * padded_;
+  sin_.assign(nk, 0.0);
+  cos_.assign(nk, 1.0);
   tanh_.assign(nk, 0.0);
 }
 
@@ -29,44 +126,48 @@ void ChainDynamics::derivative(const double* state, const double* force,
 template <int NT>
 void ChainDynamics::derivative_impl(const double* state, const double* force,
                                     const SpringDampers* springs, double* deriv) {
-  constexpr int kMaxN = NT > 0 ? NT : 64;
   const int N = NT > 0 ? NT : n_;
   const int K = k_;
-  const double g = model_.gravity();
-  const double M = model_.total_mass();
-  const double* a = model_.a().data();
-  const double* b = model_.b().data();
-  const double* fr = model_.friction_torque().data();
-  const double eps = model_.options().friction_eps;
-  const bool friction = model_.options().friction > 0;
-
+  const size_t P = static_cast<size_t>(padded_);  // row stride of the scratch arrays
   // Column i of the K x (2N+2) array: component i of every copy.
   auto col = [K](const double* p, int i) { return p + static_cast<size_t>(i) * K; };
   double* sn = sin_.data();
   double* cs = cos_.data();
-  double* om = omega_.data();
-  double* th = tanh_.data();
 
-  // Pass 1: transcendental functions, link-major (libm calls; does not vectorise).
-  for (int k = 0; k < K; ++k) {
-    double theta = 0, omega = 0;
+  // Pass 1: sin and cos of the absolute angles theta_j = phi_1 + .. + phi_j, kLanes copies
+  // at a time, into link-major scratch rows (padding lanes: theta = 0).
+  // The sign bit of every lane of `inside` stays set while all its angles are within the
+  // range of sincos_lanes: for doubles >= 0 (and NaN) the bit patterns order like the values.
+  const LaneBits range_bits = (LaneBits)splat<Lanes>(kSinCosRange);
+  LaneBits inside = ~LaneBits{};
+  for (int k0 = 0; k0 < K; k0 += kLanes) {
+    const int lanes = std::min(kLanes, K - k0);
+    Lanes theta{};
     for (int j = 0; j < N; ++j) {
-      theta += col(state, 1 + j)[k];
-      omega += col(state, N + 2 + j)[k];
-      ::sincos(theta, &sn[j * K + k], &cs[j * K + k]);
-      om[j * K + k] = omega;
+      theta += load<Lanes>(col(state, 1 + j) + k0, lanes);
+      inside &= ((LaneBits)theta & kAbsMask) - range_bits;  // sign bit: |theta| < range
+      Lanes s, c;
+      sincos_lanes(theta, s, c);
+      store(sn + j * P + k0, s, kLanes);
+      store(cs + j * P + k0, c, kLanes);
     }
   }
-  if (friction)
-    for (int j = 0; j < N; ++j)
-      for (int k = 0; k < K; ++k) th[j * K + k] = std::tanh(col(state, N + 2 + j)[k] / eps);
-
-  double k_sd[kMaxN + 1] = {}, d_sd[kMaxN + 1] = {};
-  if (springs != nullptr) {
-    for (int j = 0; j <= N; ++j) {
-      if (!springs->stiffness.empty()) k_sd[j] = springs->stiffness[j];
-      if (!springs->damping.empty()) d_sd[j] = springs->damping[j];
+  bool all_inside = true;
+  for (int i = 0; i < kLanes; ++i) all_inside &= inside[i] < 0;
+  if (!all_inside) {  // rare: huge or non-finite angles take libm (the same sums, in order)
+    for (int k = 0; k < K; ++k) {
+      double theta = 0;
+      for (int j = 0; j < N; ++j) {
+        theta += col(state, 1 + j)[k];
+        if (!(std::abs(theta) < kSinCosRange)) ::sincos(theta, &sn[j * P + k], &cs[j * P + k]);
+      }
     }
+  }
+  const bool friction = model_.options().friction > 0;
+  if (friction) {
+    const double eps = model_.options().friction_eps;
+    for (int j = 0; j < N; ++j)
+      for (int k = 0; k < K; ++k) tanh_[j * P + k] = std::tanh(col(state, N + 2 + j)[k] / eps);
   }
 
   // Positions' derivatives are the velocities.
@@ -76,69 +177,123 @@ void ChainDynamics::derivative_impl(const double* state, const double* force,
     for (int k = 0; k < K; ++k) dq[k] = v[k];
   }
 
-  // Pass 2: mass matrix, right-hand side and LDL^T solve per copy (pure arithmetic).
-  constexpr int kMax = kMaxN + 1;
-  for (int k = 0; k < K; ++k) {
-    double A[kMax][kMax];
-    double r[kMax];
-    double s[kMax], c[kMax], w[kMax], tau[kMax + 1];
-    for (int j = 0; j < N; ++j) {
-      s[j] = sn[j * K + k];
-      c[j] = cs[j * K + k];
-      w[j] = om[j * K + k];
-    }
-    // Joint torques on the relative angles, tau[N] = 0 closes the chain.
-    for (int j = 0; j < N; ++j) {
-      const double phi = col(state, 1 + j)[k];
-      const double phidot = col(state, N + 2 + j)[k];
-      tau[j] = -k_sd[j + 1] * phi - d_sd[j + 1] * phidot - fr[j] * th[j * K + k];
-    }
-    tau[N] = 0;
-    const double x = col(state, 0)[k], xdot = col(state, N + 1)[k];
+  // Pass 2: the accelerations; the unassisted system skips the joint torques entirely.
+  if (springs != nullptr || friction)
+    accelerations<NT, true>(state, force, springs, deriv);
+  else
+    accelerations<NT, false>(state, force, nullptr, deriv);
+}
 
-    A[0][0] = M;
-    r[0] = force[k] - k_sd[0] * x - d_sd[0] * xdot;
+template <int NT, bool kTorques>
+void ChainDynamics::accelerations(const double* state, const double* force,
+                                  const SpringDampers* springs, double* deriv) {
+  // Fixed N: blocks of kLanes copies, one per vector lane. Any other N: one copy at a time.
+  using V = std::conditional_t<(NT > 0), Lanes, double>;
+  constexpr int W = NT > 0 ? kLanes : 1;
+  constexpr int kMaxN = NT > 0 ? NT : 64;
+  constexpr int kMax = kMaxN + 1;
+  const int N = NT > 0 ? NT : n_;
+  const int n = N + 1;
+  const int K = k_;
+  const size_t P = static_cast<size_t>(padded_);
+  auto col = [K](const double* p, int i) { return p + static_cast<size_t>(i) * K; };
+  const double* sn = sin_.data();
+  const double* cs = cos_.data();
+  const double* th = tanh_.data();
+
+  // Model constants, in every lane once (local, so the stores below cannot alias them).
+  const double M = model_.total_mass();
+  const V inv_m = splat<V>(1.0 / M);  // D_0 = M for every copy
+  V m_a[kMaxN], g_a[kMaxN], b_v[kMaxN][kMaxN];
+  for (int p = 0; p < N; ++p) {
+    m_a[p] = splat<V>(-model_.a()[p]);
+    g_a[p] = splat<V>(model_.gravity() * model_.a()[p]);
+    for (int l = 0; l < N; ++l) b_v[p][l] = splat<V>(model_.b()[p * N + l]);
+  }
+  double k_sd[kMax] = {}, d_sd[kMax] = {}, fr[kMaxN] = {};
+  if (kTorques) {
+    if (springs != nullptr) {
+      for (int j = 0; j <= N; ++j) {
+        if (!springs->stiffness.empty()) k_sd[j] = springs->stiffness[j];
+        if (!springs->damping.empty()) d_sd[j] = springs->damping[j];
+      }
+    }
+    if (model_.options().friction > 0)
+      for (int j = 0; j < N; ++j) fr[j] = model_.friction_torque()[j];
+  }
+
+  for (int k0 = 0; k0 < K; k0 += W) {
+    const int lanes = std::min(W, K - k0);
+    auto in = [&](int i) { return load<V>(col(state, i) + k0, lanes); };
+    V s[kMaxN], c[kMaxN], w2[kMaxN];
+    V omega{};
+    for (int j = 0; j < N; ++j) {
+      s[j] = load<V>(sn + j * P + k0, W);
+      c[j] = load<V>(cs + j * P + k0, W);
+      omega += in(N + 2 + j);  // absolute angular velocity
+      w2[j] = omega * omega;
+    }
+
+    // Generalised forces: r[0] = Q_x, r[p + 1] = Q_p + g a_p s_p.
+    V r[kMax];
+    r[0] = load<V>(force + k0, lanes);
+    for (int p = 0; p < N; ++p) r[p + 1] = g_a[p] * s[p];
+    if (kTorques) {
+      // Joint torques on the relative angles, tau[N] = 0 closes the chain.
+      V tau[kMax];
+      for (int j = 0; j < N; ++j)
+        tau[j] = -k_sd[j + 1] * in(1 + j) - d_sd[j + 1] * in(N + 2 + j) -
+                 fr[j] * load<V>(th + j * P + k0, W);
+      tau[N] = V{};
+      r[0] = r[0] - k_sd[0] * in(0) - d_sd[0] * in(N + 1);
+      for (int p = 0; p < N; ++p) r[p + 1] = tau[p] - tau[p + 1] + r[p + 1];
+    }
+
+    // Lower triangle of the symmetric mass matrix; velocity terms of the right-hand side.
+    V A[kMax][kMax];
+    A[0][0] = splat<V>(M);
     for (int p = 0; p < N; ++p) {
-      A[0][p + 1] = A[p + 1][0] = -a[p] * c[p];
-      r[0] -= a[p] * s[p] * w[p] * w[p];
+      A[p + 1][0] = m_a[p] * c[p];
+      r[0] += m_a[p] * s[p] * w2[p];
     }
     for (int p = 0; p < N; ++p) {
-      double rp = tau[p] - tau[p + 1] + g * a[p] * s[p];
       for (int l = 0; l < N; ++l) {
-        const double cos_pl = c[p] * c[l] + s[p] * s[l];  // cos(theta_p - theta_l)
-        const double sin_pl = s[p] * c[l] - c[p] * s[l];  // sin(theta_p - theta_l)
-        A[p + 1][l + 1] = b[p * N + l] * cos_pl;
-        rp -= b[p * N + l] * sin_pl * w[l] * w[l];
+        if (l == p) continue;  // sin(theta_p - theta_p) = 0
+        const V sin_pl = s[p] * c[l] - c[p] * s[l];  // sin(theta_p - theta_l)
+        r[p + 1] -= b_v[p][l] * sin_pl * w2[l];
       }
-      r[p + 1] = rp;
+      for (int l = 0; l < p; ++l) {
+        const V cos_pl = c[p] * c[l] + s[p] * s[l];  // cos(theta_p - theta_l)
+        A[p + 1][l + 1] = b_v[p][l] * cos_pl;
+      }
+      A[p + 1][p + 1] = b_v[p][p];
     }
 
     // LDL^T: A = L D L^T, L unit lower triangular, stored below the diagonal of A.
-    const int n = N + 1;
-    double D[kMax];
+    V D[kMax], inv_d[kMax];
+#pragma GCC unroll 8
     for (int j = 0; j < n; ++j) {
-      double dj = A[j][j];
-      for (int p = 0; p < j; ++p) dj -= A[j][p] * A[j][p] * D[p];
+      V dj = A[j][j];
+      for (int p = 0; p < j; ++p) dj -= A[j][p] * (A[j][p] * D[p]);
       D[j] = dj;
+      inv_d[j] = j == 0 ? inv_m : 1.0 / dj;
       for (int i = j + 1; i < n; ++i) {
-        double lij = A[i][j];
-        for (int p = 0; p < j; ++p) lij -= A[i][p] * A[j][p] * D[p];
-        A[i][j] = lij / dj;
+        V lij = A[i][j];
+        for (int p = 0; p < j; ++p) lij -= A[i][p] * (A[j][p] * D[p]);
+        A[i][j] = lij * inv_d[j];
       }
     }
     for (int i = 0; i < n; ++i)
       for (int p = 0; p < i; ++p) r[i] -= A[i][p] * r[p];
-    for (int i = 0; i < n; ++i) r[i] /= D[i];
+    for (int i = 0; i < n; ++i) r[i] *= inv_d[i];
     for (int i = n - 1; i >= 0; --i)
       for (int p = i + 1; p < n; ++p) r[i] -= A[p][i] * r[p];
 
     // r = [xddot, thetaddot_1..N]; relative accelerations phiddot_j = thetaddot_j - thetaddot_{j-1}.
-    deriv[static_cast<size_t>(N + 1) * K + k] = r[0];
-    double prev = 0;
-    for (int j = 0; j < N; ++j) {
-      deriv[static_cast<size_t>(N + 2 + j) * K + k] = r[j + 1] - prev;
-      prev = r[j + 1];
-    }
+    store(deriv + static_cast<size_t>(N + 1) * K + k0, r[0], lanes);
+    for (int j = 0; j < N; ++j)
+      store(deriv + static_cast<size_t>(N + 2 + j) * K + k0, j == 0 ? r[1] : r[j + 1] - r[j],
+            lanes);
   }
 }
 

@@ -11,11 +11,20 @@
 // where Q_x = F - k_0 x - d_0 xdot and Q_k = tau_k - tau_{k+1} maps the joint torques
 // tau_j = -k_j phi_j - d_j phidot_j - f_rel m_j g L_j tanh(phidot_j / eps) (acting on the
 // relative angle phi_j) to the absolute angles. The (N+1)x(N+1) mass matrix is symmetric
-// positive definite and is solved by an LDL^T factorisation per copy; then
-// phiddot_j = thetaddot_j - thetaddot_{j-1}.
+// positive definite and is solved by an LDL^T factorisation per copy (D_0 = M; the other
+// pivots are inverted once and multiplied); then phiddot_j = thetaddot_j - thetaddot_{j-1}.
 //
 // Layout: states and derivatives are K x (2N+2) column-major arrays, so every state
-// component is contiguous across copies and the arithmetic pass vectorises over copies.
+// component is contiguous across copies. The work runs on blocks of two copies side by side
+// in one vector register (SSE2 on x86-64; the scratch rows are padded to whole blocks), every
+// lane with exactly the same element-wise IEEE operations (no contraction), so a copy's result
+// does not depend on its position in the batch or on K:
+//   pass 1: sin and cos of the absolute angles with a vectorised Cody-Waite reduction and
+//           fdlibm's polynomials (within 0.8 ulp; libm for |theta| >= 2^16 or non-finite),
+//           into link-major scratch rows; tanh of the friction from libm, copy by copy;
+//   pass 2: mass matrix, right-hand side and LDL^T solve, fully unrolled for N <= 4 (other N
+//           run the same loops one copy at a time); without springs and friction the torque
+//           terms are compiled out.
 #pragma once
 
 #include <vector>
@@ -40,10 +49,14 @@ class ChainDynamics {
   template <int NT>
   void derivative_impl(const double* state, const double* force, const SpringDampers* springs,
                        double* deriv);
+  template <int NT, bool kTorques>
+  void accelerations(const double* state, const double* force, const SpringDampers* springs,
+                     double* deriv);
 
   const PendulumModel& model_;
   int n_, k_;
-  std::vector<double> sin_, cos_, omega_, tanh_;  // N x K scratch (link-major)
+  int padded_;                            // K rounded up to whole vector blocks
+  std::vector<double> sin_, cos_, tanh_;  // N x padded_ scratch (link-major)
 };
 
 }  // namespace nlinkrl

@@ -1,0 +1,61 @@
+// nlinkrl lqr: the discrete-time LQR reference controller of the Eigen model, exported in the
+// policy-file format (TorchScript + meta.json), so `eval` and `zone` take it unchanged.
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "commands.hpp"
+#include "nlinkrl/eval/evaluator.hpp"
+#include "nlinkrl/eval/lqr.hpp"
+#include "nlinkrl/io/policy_file.hpp"
+#include "nlinkrl/io/threads.hpp"
+#include "nlinkrl/util/error.hpp"
+
+namespace nlinkrl::cli {
+namespace {
+
+struct LqrFlags {
+  ModelOptions model;
+  LqrWeights weights;
+  std::string out = "lqr.pt";
+  bool check = false;
+};
+
+int run_lqr(const LqrFlags& f) {
+  use_threads(1);
+  if (f.model.links < 1) throw UserError(fmt::format("--links must be >= 1, got {}", f.model.links));
+  const PendulumModel model(f.model);
+  const LqrDesign d = design_lqr(model, f.weights);
+  std::string k;
+  for (int i = 0; i < d.K.size(); ++i) k += fmt::format("{}{:.6g}", i ? ", " : "", d.K[i]);
+  fmt::print("LQR for {}: h = {:g} s, Q = diag({:g} positions, {:g} rates), R = {:g}\n", model.describe(),
+             model.dt(), f.weights.q_pos, f.weights.q_vel, f.weights.r);
+  fmt::print("  K = [{}]\n  Riccati iterations {}, closed-loop spectral radius {:.6f}\n", k, d.iterations,
+             d.spectral_radius);
+  if (!(d.spectral_radius < 1)) throw UserError("the LQR closed loop is not stable (spectral radius >= 1)");
+  save_policy(f.out, lqr_module(d.K, model.task().force_max), lqr_meta(model, f.weights, d));
+  fmt::print("  wrote {}\n", f.out);
+  if (f.check) {
+    LoadedPolicy p = load_policy(f.out);
+    TorchScriptController c(p.module);
+    const EvalResult r = evaluate(model, c, EvalProtocol::from_task(model.task()), 12345);
+    fmt::print("  evaluation (seed 12345): passed {}/{}: {}\n", r.passed, r.tests, r.pass ? "PASS" : "FAIL");
+  }
+  return 0;
+}
+
+}  // namespace
+
+void add_lqr(CLI::App& root, Runner& run) {
+  auto f = std::make_shared<LqrFlags>();
+  auto* app = root.add_subcommand("lqr", "discrete-time LQR reference controller, exported as a policy file");
+  add_model_options(*app, f->model, true);
+  app->add_option("--out", f->out, "policy file to write")->capture_default_str();
+  app->add_option("--q-pos", f->weights.q_pos, "Q weight of x and the angles")->capture_default_str();
+  app->add_option("--q-vel", f->weights.q_vel, "Q weight of the rates")->capture_default_str();
+  app->add_option("--r", f->weights.r, "R weight of the force")->capture_default_str();
+  app->add_flag("--check", f->check, "run the evaluation protocol on the written file");
+  app->callback([f, &run] { run = [f] { return run_lqr(*f); }; });
+}
+
+}  // namespace nlinkrl::cli

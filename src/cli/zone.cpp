@@ -1,0 +1,265 @@
+// nlinkrl zone: stability zones (paper 3.1-3.2, Figs. 5-6) of a policy file: a grid over two
+// state components, tests_per_cell tests of the 2.3 protocol per cell; CSV + JSON + PNG.
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "nlinkrl/eval/stability_zone.hpp"
+#include "nlinkrl/io/policy_file.hpp"
+#include "nlinkrl/io/threads.hpp"
+#include "nlinkrl/util/atomic_file.hpp"
+#include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/parse.hpp"
+
+namespace nlinkrl::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct ZoneFlags {
+  std::string policy, axes, ranges, grid = "41x41", out = "zone", overlay, plot_script;
+  int tests_per_cell = 100, threads = 2, n_eval = 5000, batch = 4096;
+  std::uint64_t seed = 1;
+  double x_init = 0;
+  ModelOptions model;
+  bool no_plot = false;
+};
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, sep)) out.push_back(item);
+  return out;
+}
+
+void parse_grid(const std::string& g, int& nx, int& ny) {
+  const auto parts = split(g, 'x');
+  auto cells = [&](const std::string& t) {
+    const double v = parse_double(t, "--grid");
+    if (v < 1 || v != static_cast<int>(v) || v > 100000)
+      throw UserError(fmt::format("--grid: '{}' is not a positive whole number of cells", t));
+    return static_cast<int>(v);
+  };
+  if (parts.size() == 1) {
+    nx = ny = cells(parts[0]);
+  } else if (parts.size() == 2) {
+    nx = cells(parts[0]);
+    ny = cells(parts[1]);
+  } else {
+    throw UserError(fmt::format("--grid: '{}' is not NXxNY (e.g. 41x41)", g));
+  }
+}
+
+struct Range {
+  double lo, hi;
+};
+
+std::map<std::string, Range> parse_ranges(const std::string& text, const PendulumModel& model) {
+  std::map<std::string, Range> out;
+  if (text.empty()) return out;
+  for (const auto& item : split(text, ',')) {
+    const auto eq = item.find('=');
+    const auto colon = item.find(':', eq == std::string::npos ? 0 : eq);
+    if (eq == std::string::npos || colon == std::string::npos)
+      throw UserError(fmt::format("--range: '{}' is not NAME=LO:HI", item));
+    const std::string name = item.substr(0, eq);
+    state_index(model, name);  // names the bad component
+    Range r{parse_double(item.substr(eq + 1, colon - eq - 1), "--range " + name),
+            parse_double(item.substr(colon + 1), "--range " + name)};
+    if (!(r.lo < r.hi)) throw UserError(fmt::format("--range: empty range for {}: {:g}:{:g} (need lo < hi)", name, r.lo, r.hi));
+    out[name] = r;
+  }
+  return out;
+}
+
+std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+std::string find_plot_script(const std::string& given) {
+  if (!given.empty()) return given;
+  if (const char* env = std::getenv("NLINKRL_PLOT_ZONE")) return env;
+  std::vector<fs::path> candidates{fs::path(__FILE__).parent_path() / ".." / ".." / "tools" / "plot_zone.py"};
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    candidates.push_back(exe.parent_path() / ".." / "tools" / "plot_zone.py");
+    candidates.push_back(exe.parent_path() / "tools" / "plot_zone.py");
+  }
+  for (const auto& c : candidates)
+    if (fs::exists(c, ec)) return fs::weakly_canonical(c, ec).string();
+  return "";
+}
+
+int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
+  use_threads(1);
+  LoadedPolicy loaded = load_policy(f.policy);
+  ModelOptions mo = model_options_from_meta(loaded.meta);
+  TaskParams task = task_from_meta(loaded.meta);
+  if (app.count("--length-scale")) mo.length_scale = f.model.length_scale;
+  if (app.count("--mass-scale")) mo.mass_scale = f.model.mass_scale;
+  if (app.count("--friction")) mo.friction = f.model.friction;
+  if (app.count("--substeps")) mo.substeps = f.model.substeps;
+  if (app.count("--x-init")) task.x_init = f.x_init;
+  const PendulumModel model(mo, task);
+  if (f.threads < 1 || f.threads > 64) throw UserError(fmt::format("--threads must be in 1..64, got {}", f.threads));
+
+  // The maps to draw.
+  std::vector<std::pair<std::string, std::string>> maps;
+  if (!f.axes.empty()) {
+    const auto a = split(f.axes, ',');
+    if (a.size() != 2) throw UserError(fmt::format("--axes: '{}' is not two state names (e.g. phi1,phi2)", f.axes));
+    maps.push_back({a[0], a[1]});
+  } else {
+    maps = default_zone_axes(model.links());
+  }
+  const auto ranges = parse_ranges(f.ranges, model);
+  for (const auto& [name, r] : ranges) {
+    bool used = false;
+    for (const auto& m : maps) used = used || m.first == name || m.second == name;
+    if (!used) throw UserError(fmt::format("--range: '{}' is not an axis of the zone", name));
+  }
+  int nx = 0, ny = 0;
+  parse_grid(f.grid, nx, ny);
+
+  // One controller per thread, each with its own copy of the module.
+  std::vector<std::unique_ptr<TorchScriptController>> owned;
+  std::vector<Controller*> controllers;
+  for (int t = 0; t < f.threads; ++t) {
+    owned.push_back(std::make_unique<TorchScriptController>(t == 0 ? loaded.module : loaded.module.clone()));
+    controllers.push_back(owned.back().get());
+  }
+  const std::string script = f.no_plot ? "" : find_plot_script(f.plot_script);
+
+  for (const auto& [an, bn] : maps) {
+    ZoneSpec spec;
+    const std::string names[2] = {an, bn};
+    const int cells[2] = {nx, ny};
+    for (int i = 0; i < 2; ++i) {
+      ZoneAxis& a = spec.axis[i];
+      a.name = names[i];
+      a.index = state_index(model, a.name);
+      const auto it = ranges.find(a.name);
+      const double h = default_zone_half_range(model, a.name);
+      a.lo = it != ranges.end() ? it->second.lo : -h;
+      a.hi = it != ranges.end() ? it->second.hi : h;
+      a.cells = cells[i];
+    }
+    spec.tests_per_cell = f.tests_per_cell;
+    spec.seed = f.seed;
+    spec.protocol = EvalProtocol::from_task(task);
+    spec.protocol.n_eval = f.n_eval;
+    spec.batch = f.batch;
+    validate_zone(model, spec);
+
+    const fs::path dir = maps.size() == 1 ? fs::path(f.out) : fs::path(f.out) / (an + "_" + bn);
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) throw UserError(fmt::format("--out: cannot create directory '{}'", dir.string()));
+
+    fmt::print("zone {} x {} of {} ({}): {}x{} cells, {} tests each, {} thread(s)\n", an, bn, f.policy,
+               model.describe(), nx, ny, spec.tests_per_cell, controllers.size());
+    std::fflush(stdout);
+    const ZoneResult r = run_zone(model, spec, controllers);
+    const double area = zone_area(spec, r, 0.9);
+    write_file_atomic((dir / "zone.csv").string(), zone_csv(spec, r));
+
+    std::string overlay = f.overlay;
+    if (!overlay.empty() && fs::is_directory(overlay)) {
+      const fs::path sub = fs::path(overlay) / (an + "_" + bn) / "zone.csv";
+      overlay = fs::exists(sub) ? sub.string() : (fs::path(overlay) / "zone.csv").string();
+    }
+    if (!overlay.empty() && !fs::exists(overlay)) throw UserError(fmt::format("--overlay: '{}' does not exist", overlay));
+
+    int cells_90 = 0;
+    for (int c = 0; c < nx * ny; ++c) cells_90 += r.passed[c] >= 0.9 * r.tests_per_cell;
+    const std::string title = fmt::format("{} {} policy: {}", model.describe(), loaded.meta.value("kind", "?"),
+                                          fs::path(f.policy).filename().string());
+    nlohmann::json j = {
+        {"policy", f.policy},
+        {"kind", loaded.meta.value("kind", "")},
+        {"system", model.describe()},
+        {"links", model.links()},
+        {"model", {{"length_scale", mo.length_scale}, {"mass_scale", mo.mass_scale}, {"friction", mo.friction},
+                   {"substeps", model.substeps()}}},
+        {"axes", {an, bn}},
+        {"units", {state_unit(an), state_unit(bn)}},
+        {"grid", {nx, ny}},
+        {"ranges", {{an, {spec.axis[0].lo, spec.axis[0].hi}}, {bn, {spec.axis[1].lo, spec.axis[1].hi}}}},
+        {"tests_per_cell", spec.tests_per_cell},
+        {"tests", static_cast<long long>(nx) * ny * spec.tests_per_cell},
+        {"seed", spec.seed},
+        {"x_init", task.x_init},
+        {"max_test_error", task.max_test_error},
+        {"n_eval", spec.protocol.n_eval},
+        {"threshold", 0.9},
+        {"cells_at_least_0_9", cells_90},
+        {"area_at_least_0_9", area},
+        {"area_units", fmt::format("{} * {}", state_unit(an), state_unit(bn))},
+        {"wall_seconds", r.wall_seconds},
+        {"test_steps", r.test_steps},
+        {"test_steps_per_second", r.test_steps / std::max(r.wall_seconds, 1e-9)},
+        {"threads", controllers.size()},
+        {"title", title},
+        {"overlay", overlay.empty() ? nlohmann::json(nullptr) : nlohmann::json(overlay)},
+    };
+    write_file_atomic((dir / "zone.json").string(), j.dump(2) + "\n");
+    fmt::print("  {}: area(fraction >= 0.9) = {:.4g} {}*{} ({} cells), {:.1f} s, {:.3g} test-steps/s\n",
+               dir.string(), area, state_unit(an), state_unit(bn), cells_90, r.wall_seconds,
+               r.test_steps / std::max(r.wall_seconds, 1e-9));
+
+    if (f.no_plot) continue;
+    if (script.empty()) {
+      fmt::print(stderr, "nlinkrl: warning: tools/plot_zone.py not found: no zone.png (CSV and JSON written)\n");
+      continue;
+    }
+    std::string cmd = fmt::format("/usr/bin/python3 {} {} --json {} --out {}", quote(script),
+                                  quote((dir / "zone.csv").string()), quote((dir / "zone.json").string()),
+                                  quote((dir / "zone.png").string()));
+    if (!overlay.empty()) cmd += " --overlay " + quote(overlay);
+    cmd += " 2>&1";
+    const int rc = std::system(cmd.c_str());
+    if (rc != 0)
+      fmt::print(stderr, "nlinkrl: warning: plotting failed (exit {}): no zone.png (CSV and JSON written)\n", rc);
+  }
+  return 0;
+}
+
+}  // namespace
+
+void add_zone(CLI::App& root, Runner& run) {
+  auto f = std::make_shared<ZoneFlags>();
+  auto* app = root.add_subcommand("zone", "stability zone of a policy file: success fraction on a 2-D grid of states");
+  app->add_option("policy", f->policy, "TorchScript policy file (policy.pt, lqr.pt)")->required();
+  app->add_option("--axes", f->axes,
+                  "two state components, e.g. phi1,phi1dot (default: phi1,phi1dot for 1 link, phi1,phi2 for "
+                  "2 links, both phi1,phi2 and phi2,phi3 for 3+ links)");
+  app->add_option("--range", f->ranges, "axis ranges NAME=LO:HI[,NAME=LO:HI] (default per system)");
+  app->add_option("--grid", f->grid, "cells NXxNY")->capture_default_str();
+  app->add_option("--tests-per-cell", f->tests_per_cell, "randomised tests per cell")->capture_default_str();
+  app->add_option("--seed", f->seed, "seed of the tests' initial states")->capture_default_str();
+  app->add_option("--out", f->out, "output directory (zone.csv, zone.json, zone.png; one subdirectory "
+                                   "AX_AY per map when there are two)")->capture_default_str();
+  app->add_option("--overlay", f->overlay, "other zone.csv (or its directory) whose 0.9 contour is drawn on top");
+  app->add_option("--threads", f->threads, "worker threads (one LibTorch thread and one policy copy each)")
+      ->capture_default_str();
+  app->add_option("--n-eval", f->n_eval, "steps per test")->capture_default_str();
+  app->add_option("--x-init", f->x_init, "other components uniform in +-x_init (default from the policy)");
+  app->add_option("--batch", f->batch, "tests simulated together per thread")->capture_default_str();
+  app->add_option("--plot-script", f->plot_script, "plotting script (default tools/plot_zone.py)");
+  app->add_flag("--no-plot", f->no_plot, "write only zone.csv and zone.json");
+  add_model_options(*app, f->model, false);
+  app->callback([f, app, &run] { run = [f, app] { return run_zone_cmd(*f, *app); }; });
+}
+
+}  // namespace nlinkrl::cli

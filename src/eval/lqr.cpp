@@ -1,0 +1,120 @@
+#include "nlinkrl/eval/lqr.hpp"
+
+#include <cmath>
+
+#include <Eigen/Dense>
+#include <Eigen/Eigenvalues>
+#include <fmt/format.h>
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include "nlinkrl/env/chain_dynamics.hpp"
+#include "nlinkrl/io/policy_file.hpp"
+#include "nlinkrl/util/error.hpp"
+
+namespace nlinkrl {
+
+void linearise_upright(const PendulumModel& model, Eigen::MatrixXd& A, Eigen::MatrixXd& B, double eps) {
+  const int d = model.state_dim();
+  ChainDynamics dyn(model, 1);
+  Eigen::VectorXd s = Eigen::VectorXd::Zero(d), dp(d), dm(d);
+  A.resize(d, d);
+  B.resize(d, 1);
+  double f = 0;
+  for (int i = 0; i < d; ++i) {
+    s[i] = eps;
+    dyn.derivative(s.data(), &f, nullptr, dp.data());
+    s[i] = -eps;
+    dyn.derivative(s.data(), &f, nullptr, dm.data());
+    s[i] = 0;
+    A.col(i) = (dp - dm) / (2 * eps);
+  }
+  f = eps;
+  dyn.derivative(s.data(), &f, nullptr, dp.data());
+  f = -eps;
+  dyn.derivative(s.data(), &f, nullptr, dm.data());
+  B.col(0) = (dp - dm) / (2 * eps);
+}
+
+LqrDesign design_lqr(const PendulumModel& model, const LqrWeights& w) {
+  if (!(w.q_pos > 0) || !(w.q_vel >= 0) || !(w.r > 0) || !std::isfinite(w.q_pos + w.q_vel + w.r))
+    throw UserError(fmt::format("LQR weights need q_pos > 0, q_vel >= 0, r > 0 (got {:g}, {:g}, {:g})", w.q_pos,
+                                w.q_vel, w.r));
+  const int d = model.state_dim();
+  const int n = model.links();
+  LqrDesign r;
+  linearise_upright(model, r.A, r.B);
+  const double h = model.dt();
+  Eigen::MatrixXd aug = Eigen::MatrixXd::Zero(d + 1, d + 1);
+  aug.topLeftCorner(d, d) = r.A * h;
+  aug.topRightCorner(d, 1) = r.B * h;
+  const Eigen::MatrixXd e = aug.exp();
+  r.Ad = e.topLeftCorner(d, d);
+  r.Bd = e.topRightCorner(d, 1);
+  r.Q = Eigen::MatrixXd::Zero(d, d);
+  for (int i = 0; i <= n; ++i) r.Q(i, i) = w.q_pos;
+  for (int i = n + 1; i < d; ++i) r.Q(i, i) = w.q_vel;
+  r.R = w.r;
+  Eigen::MatrixXd P = r.Q;
+  const int max_iter = 2000000;
+  for (r.iterations = 1; r.iterations <= max_iter; ++r.iterations) {
+    const Eigen::MatrixXd PB = P * r.Bd;                      // d x 1
+    const double s = r.R + (r.Bd.transpose() * PB)(0, 0);
+    const Eigen::MatrixXd PA = P * r.Ad;
+    Eigen::MatrixXd next = r.Q + r.Ad.transpose() * PA -
+                           (r.Ad.transpose() * PB) * (PB.transpose() * r.Ad) / s;
+    next = 0.5 * (next + next.transpose());
+    const double change = (next - P).norm() / std::max(1.0, next.norm());
+    P = next;
+    if (!std::isfinite(change)) break;
+    if (change < 1e-13) break;
+  }
+  if (r.iterations > max_iter || !P.allFinite())
+    throw UserError(fmt::format("the LQR Riccati iteration did not converge for {}", model.describe()));
+  r.P = P;
+  const double s = r.R + (r.Bd.transpose() * P * r.Bd)(0, 0);
+  r.K = (r.Bd.transpose() * P * r.Ad) / s;
+  r.spectral_radius = closed_loop_moduli(r).maxCoeff();
+  return r;
+}
+
+Eigen::VectorXd closed_loop_moduli(const LqrDesign& d) {
+  const Eigen::MatrixXd cl = d.Ad - d.Bd * d.K;
+  Eigen::EigenSolver<Eigen::MatrixXd> es(cl, false);
+  return es.eigenvalues().cwiseAbs();
+}
+
+torch::jit::Module lqr_module(const Eigen::RowVectorXd& K, double force_max) {
+  torch::NoGradGuard no_grad;
+  torch::jit::Module m("NlinkrlLqr");
+  auto k = torch::empty({1, K.size()}, torch::kFloat32);
+  for (int i = 0; i < K.size(); ++i) k[0][i] = static_cast<float>(K[i]);
+  m.register_buffer("gain", k);
+  m.define(fmt::format(
+      "def forward(self, states):\n"
+      "    x = states.float()\n"
+      "    u = torch.matmul(x, self.gain.t()) * -1.0\n"
+      "    return torch.clamp(u, -{0:.17g}, {0:.17g})\n",
+      force_max));
+  m.eval();
+  return m;
+}
+
+nlohmann::json lqr_meta(const PendulumModel& model, const LqrWeights& w, const LqrDesign& d) {
+  nlohmann::json meta = policy_meta(model, "lqr", "continuous");
+  std::vector<double> q(d.Q.rows()), k(d.K.size());
+  for (int i = 0; i < d.Q.rows(); ++i) q[i] = d.Q(i, i);
+  for (int i = 0; i < d.K.size(); ++i) k[i] = d.K[i];
+  meta["lqr"] = {{"Q_diag", q},
+                 {"R", d.R},
+                 {"q_pos", w.q_pos},
+                 {"q_vel", w.q_vel},
+                 {"h", model.dt()},
+                 {"discretisation", "zero-order hold"},
+                 {"K", k},
+                 {"law", "F = clamp(-K s, -f_cart, f_cart)"},
+                 {"riccati_iterations", d.iterations},
+                 {"closed_loop_spectral_radius", d.spectral_radius}};
+  return meta;
+}
+
+}  // namespace nlinkrl
