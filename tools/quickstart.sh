@@ -22,7 +22,12 @@ echo "== evaluate the exported policy on 50 fresh tests =="
 "$bin" eval "$out/train/policy.pt" --seed 2024 | tail -n 1
 
 echo
+echo "== its stability zone over phi1 x phi1dot (15x15 cells, 8 tests each; docs/zones.md for full grids) =="
+"$bin" zone "$out/train/policy.pt" --grid 15x15 --tests-per-cell 8 --out "$out/zone" | tail -n 3
+
+echo
 echo "quickstart: done"
 echo "  trajectory:  $out/simulate.csv   (t,x,phi1,xdot,phi1dot per 0.02 s)"
 echo "  run:         $out/train/   (policy.pt, summary.json, progress.csv, config.toml, checkpoints/)"
+echo "  zone:        $out/zone/zone.png  (zone.csv, zone.json)"
 echo "  executable:  $bin   (try: $bin --help)"
