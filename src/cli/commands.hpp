@@ -21,5 +21,7 @@ void add_lqr(CLI::App& root, Runner& run);
 
 // --links, --substeps, --length-scale, --mass-scale, --friction shared by the commands.
 void add_model_options(CLI::App& app, ModelOptions& options, bool with_links = true);
+// A policy's model options with the model flags the user gave (add_model_options) on top.
+ModelOptions model_options_with_flags(ModelOptions from_policy, const ModelOptions& flags, const CLI::App& app);
 
 }  // namespace nlinkrl::cli

@@ -29,12 +29,8 @@ struct EvalFlags {
 int run_eval(const EvalFlags& f, const CLI::App& app) {
   use_threads(1);
   LoadedPolicy loaded = load_policy(f.policy);
-  ModelOptions mo = model_options_from_meta(loaded.meta);
+  const ModelOptions mo = model_options_with_flags(model_options_from_meta(loaded.meta), f.model, app);
   TaskParams task = task_from_meta(loaded.meta);
-  if (app.count("--length-scale")) mo.length_scale = f.model.length_scale;
-  if (app.count("--mass-scale")) mo.mass_scale = f.model.mass_scale;
-  if (app.count("--friction")) mo.friction = f.model.friction;
-  if (app.count("--substeps")) mo.substeps = f.model.substeps;
   if (app.count("--max-test-error")) task.max_test_error = f.max_test_error;
   if (app.count("--x-init")) task.x_init = f.x_init;
   if (app.count("--tests")) task.n_test = f.tests;

@@ -13,4 +13,12 @@ void add_model_options(CLI::App& app, ModelOptions& o, bool with_links) {
       ->capture_default_str();
 }
 
+ModelOptions model_options_with_flags(ModelOptions o, const ModelOptions& flags, const CLI::App& app) {
+  if (app.count("--length-scale")) o.length_scale = flags.length_scale;
+  if (app.count("--mass-scale")) o.mass_scale = flags.mass_scale;
+  if (app.count("--friction")) o.friction = flags.friction;
+  if (app.count("--substeps")) o.substeps = flags.substeps;
+  return o;
+}
+
 }  // namespace nlinkrl::cli

@@ -104,12 +104,8 @@ std::string find_plot_script(const std::string& given) {
 int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
   use_threads(1);
   LoadedPolicy loaded = load_policy(f.policy);
-  ModelOptions mo = model_options_from_meta(loaded.meta);
+  const ModelOptions mo = model_options_with_flags(model_options_from_meta(loaded.meta), f.model, app);
   TaskParams task = task_from_meta(loaded.meta);
-  if (app.count("--length-scale")) mo.length_scale = f.model.length_scale;
-  if (app.count("--mass-scale")) mo.mass_scale = f.model.mass_scale;
-  if (app.count("--friction")) mo.friction = f.model.friction;
-  if (app.count("--substeps")) mo.substeps = f.model.substeps;
   if (app.count("--x-init")) task.x_init = f.x_init;
   const PendulumModel model(mo, task);
   if (f.threads < 1 || f.threads > 64) throw UserError(fmt::format("--threads must be in 1..64, got {}", f.threads));
