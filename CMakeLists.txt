@@ -45,7 +45,7 @@ target_link_libraries(nlinkrl_core PUBLIC Eigen3::Eigen fmt::fmt tomlplusplus::t
 
 # Parts on LibTorch: rl, eval, io. A precompiled <torch/torch.h> keeps rebuilds tolerable.
 file(GLOB_RECURSE NLINKRL_TORCH_SOURCES CONFIGURE_DEPENDS
-  src/rl/*.cpp src/eval/*.cpp src/io/*.cpp)
+  src/rl/*.cpp src/eval/*.cpp src/io/*.cpp src/sweep/*.cpp)
 add_library(nlinkrl_torch STATIC ${NLINKRL_TORCH_SOURCES})
 target_include_directories(nlinkrl_torch PUBLIC include)
 target_compile_options(nlinkrl_torch PRIVATE ${NLINKRL_WARNINGS})
@@ -85,3 +85,8 @@ set(NLINKRL_INTEROP_POLICY "${CMAKE_SOURCE_DIR}/models/ppo_1link.pt")
 add_test(NAME python_torchscript_interop
   COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/check_torchscript.py ${NLINKRL_INTEROP_POLICY}
           --nlinkrl $<TARGET_FILE:nlinkrl>)
+
+# A real single-node Slurm (slurm-wlm + munge from tools/setup.sh) runs a 2-task array sweep.
+add_test(NAME slurm_array_sweep
+  COMMAND ${CMAKE_SOURCE_DIR}/tools/slurm/test_local.sh $<TARGET_FILE:nlinkrl>)
+set_tests_properties(slurm_array_sweep PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)

@@ -9,6 +9,7 @@ PACKAGES=(
   libopenblas0-pthread libopenblas-dev  # without it LibTorch uses the ~3x slower reference BLAS
   libmujoco-dev                          # independent reference: tests and `nlinkrl bench env`
   python3 python3-torch python3-numpy python3-matplotlib
+  slurm-wlm munge                        # the real single-node Slurm test of sweeps (tools/slurm)
 )
 
 missing=()

@@ -18,6 +18,7 @@ void add_train(CLI::App& root, Runner& run);
 void add_eval(CLI::App& root, Runner& run);
 void add_zone(CLI::App& root, Runner& run);
 void add_lqr(CLI::App& root, Runner& run);
+void add_sweep(CLI::App& root, Runner& run);
 
 // --links, --substeps, --length-scale, --mass-scale, --friction shared by the commands.
 void add_model_options(CLI::App& app, ModelOptions& options, bool with_links = true);

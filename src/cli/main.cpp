@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   cli::add_eval(app, run);
   cli::add_zone(app, run);
   cli::add_lqr(app, run);
+  cli::add_sweep(app, run);
   cli::add_simulate(app, run);
   cli::add_bench(app, run);
   try {

@@ -130,6 +130,10 @@ TrainConfig TrainConfig::defaults(int links) {
   return c;
 }
 
+namespace {
+TrainConfig from_table(const toml::table& table, const std::string& path, int links_override);
+}  // namespace
+
 TrainConfig TrainConfig::from_toml_file(const std::string& path, int links_override) {
   toml::table table;
   try {
@@ -139,12 +143,35 @@ TrainConfig TrainConfig::from_toml_file(const std::string& path, int links_overr
     throw UserError(fmt::format("{}:{}:{}: {}", path, src.begin.line, src.begin.column,
                                 std::string(e.description())));
   }
+  return from_table(table, path, links_override);
+}
+
+TrainConfig TrainConfig::from_toml_string(const std::string& text, const std::string& origin,
+                                          int links_override) {
+  toml::table table;
+  try {
+    table = toml::parse(text, origin);
+  } catch (const toml::parse_error& e) {
+    throw UserError(fmt::format("{}: {}", origin, std::string(e.description())));
+  }
+  return from_table(table, origin, links_override);
+}
+
+std::vector<std::string> TrainConfig::keys() {
+  TrainConfig c;
+  std::vector<std::string> out;
+  for (const auto& f : fields(c)) out.push_back(std::string(f.section) + "." + f.key);
+  return out;
+}
+
+namespace {
+TrainConfig from_table(const toml::table& table, const std::string& path, int links_override) {
   // The number of links selects the task defaults before the file's own values apply.
   int links = 1;
   if (const auto* n = table.at_path("model.links").node()) links = integer<int>(*n, where(path, "model", "links"));
   if (links_override > 0) links = links_override;
   if (links < 1) throw UserError(fmt::format("{}: [model] links must be >= 1", path));
-  TrainConfig c = defaults(links);
+  TrainConfig c = TrainConfig::defaults(links);
   const auto all = fields(c);
   for (const auto& [section, node] : table) {
     const auto* sub = node.as_table();
@@ -164,6 +191,7 @@ TrainConfig TrainConfig::from_toml_file(const std::string& path, int links_overr
   c.validate();
   return c;
 }
+}  // namespace
 
 void TrainConfig::validate() const {
   PendulumModel check(model, task);  // model and task ranges

@@ -66,6 +66,10 @@ struct TrainConfig {
   // Task defaults for model.links, then the TOML file (if any) on top.
   static TrainConfig defaults(int links);
   static TrainConfig from_toml_file(const std::string& path, int links_override = 0);
+  // The same from TOML text; `origin` names it in error messages.
+  static TrainConfig from_toml_string(const std::string& text, const std::string& origin,
+                                      int links_override = 0);
+  static std::vector<std::string> keys();  // every settable value as "section.key"
   void validate() const;  // throws UserError naming the bad value
   std::string to_toml() const;  // the resolved config, as written to the run dir
   long budget() const { return max_steps > 0 ? max_steps : task.n_learn; }

@@ -1,0 +1,41 @@
+// Running a sweep (DESIGN.md "Sweeps"): the cells of one shard, J trainings at a time in
+// threads of this process (one LibTorch thread each), one results.csv row per finished
+// training, cells already in results.csv skipped. Merging joins the outputs of shards.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "nlinkrl/sweep/sweep_spec.hpp"
+
+namespace nlinkrl {
+
+struct SweepOptions {
+  int jobs = 1;
+  int shard_i = 1, shard_n = 1;  // run cells with index % shard_n == shard_i - 1
+  bool keep_checkpoints = false; // cells keep config.toml, progress.csv, summary.json, policy.pt
+  bool quiet = false;            // no progress lines
+};
+
+struct SweepReport {
+  long cells = 0;    // in this shard
+  long skipped = 0;  // already in results.csv
+  long ran = 0, failed = 0;
+  double wall_s = 0;
+};
+
+// results.csv columns: cell, the axis columns, seed (when not an axis), then the outcome.
+std::vector<std::string> results_header(const SweepSpec& spec);
+
+// Runs (or continues) the sweep in `dir`; UserError when `dir` holds a different sweep.
+SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const SweepOptions& options);
+
+struct MergeReport {
+  long cells = 0, present = 0, duplicates = 0;
+  std::vector<long> missing;
+};
+
+// Joins the results.csv of shard directories (same spec.toml) into out/results.csv.
+MergeReport merge_sweeps(const std::vector<std::string>& dirs, const std::string& out);
+
+}  // namespace nlinkrl

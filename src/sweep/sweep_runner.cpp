@@ -1,0 +1,211 @@
+#include "nlinkrl/sweep/sweep_runner.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "nlinkrl/rl/trainer.hpp"
+#include "nlinkrl/sweep/results_file.hpp"
+#include "nlinkrl/util/atomic_file.hpp"
+#include "nlinkrl/util/error.hpp"
+
+namespace nlinkrl {
+namespace fs = std::filesystem;
+namespace {
+
+const std::vector<std::string> kOutcome = {"success",    "timesteps",     "wall_s",       "eval_passed",
+                                           "eval_tests", "reeval_passed", "reeval_tests", "evaluations"};
+
+bool seed_is_axis(const SweepSpec& spec) {
+  for (const auto& a : spec.axes())
+    if (a.key == "run.seed") return true;
+  return false;
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw UserError(fmt::format("cannot read '{}'", path));
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string duration(double s) {
+  if (s < 120) return fmt::format("{:.0f} s", s);
+  if (s < 7200) return fmt::format("{:.1f} min", s / 60);
+  return fmt::format("{:.1f} h", s / 3600);
+}
+
+std::vector<std::string> row_of(const SweepCell& cell, bool seed_axis, const nlohmann::json& s) {
+  std::vector<std::string> row = {std::to_string(cell.index)};
+  row.insert(row.end(), cell.labels.begin(), cell.labels.end());
+  if (!seed_axis) row.push_back(std::to_string(cell.config.seed));
+  int reeval_passed = 0, reeval_tests = 0;
+  for (const auto& r : s.at("reeval")) {
+    reeval_passed += r.at("passed").get<int>();
+    reeval_tests += r.at("tests").get<int>();
+  }
+  row.push_back(s.at("success").get<bool>() ? "true" : "false");
+  row.push_back(std::to_string(s.at("timesteps").get<long>()));
+  row.push_back(fmt::format("{:.3f}", s.at("wall_s").get<double>()));
+  row.push_back(std::to_string(s.at("eval_passed").get<int>()));
+  row.push_back(std::to_string(s.at("eval_tests").get<int>()));
+  row.push_back(std::to_string(reeval_passed));
+  row.push_back(std::to_string(reeval_tests));
+  row.push_back(std::to_string(s.value("evaluations", 0)));
+  return row;
+}
+
+// The spec a directory was started with; a different one there is an error, never a mix.
+void claim_directory(const SweepSpec& spec, const std::string& dir, const SweepOptions& o) {
+  std::error_code ec;
+  fs::create_directories(dir + "/cells", ec);
+  if (ec) throw UserError(fmt::format("cannot create sweep directory '{}': {}", dir, ec.message()));
+  const std::string spec_file = dir + "/spec.toml", shard_file = dir + "/shard.json";
+  const nlohmann::json shard = {{"shard", o.shard_i}, {"of", o.shard_n}, {"cells_total", spec.size()}};
+  if (fs::exists(spec_file)) {
+    if (read_text(spec_file) != spec.canonical())
+      throw UserError(fmt::format("'{}' holds another sweep (its spec.toml differs); use a new --out", dir));
+    if (fs::exists(shard_file) && nlohmann::json::parse(read_text(shard_file)) != shard)
+      throw UserError(fmt::format("'{}' holds another shard of this sweep ({})", dir, read_text(shard_file)));
+  }
+  write_file_atomic(spec_file, spec.canonical());
+  write_file_atomic(shard_file, shard.dump(2) + "\n");
+}
+
+}  // namespace
+
+std::vector<std::string> results_header(const SweepSpec& spec) {
+  std::vector<std::string> h = {"cell"};
+  for (const auto& c : spec.axis_columns()) h.push_back(c);
+  if (!seed_is_axis(spec)) h.push_back("seed");
+  h.insert(h.end(), kOutcome.begin(), kOutcome.end());
+  return h;
+}
+
+SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const SweepOptions& o) {
+  if (o.jobs < 1) throw UserError(fmt::format("--jobs must be >= 1, got {}", o.jobs));
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto indices = spec.shard(o.shard_i, o.shard_n);
+  std::vector<SweepCell> cells;  // every config checked before the first training starts
+  cells.reserve(indices.size());
+  for (long i : indices) cells.push_back(spec.cell(i));
+
+  claim_directory(spec, dir, o);
+  ResultsFile results(dir + "/results.csv", join_csv(results_header(spec)));
+  std::set<long> done;
+  for (const auto& r : results.rows()) done.insert(r.cell);
+  std::vector<const SweepCell*> pending;
+  for (const auto& c : cells)
+    if (!done.count(c.index)) pending.push_back(&c);
+
+  SweepReport report;
+  report.cells = static_cast<long>(cells.size());
+  report.skipped = report.cells - static_cast<long>(pending.size());
+  const bool seed_axis = seed_is_axis(spec);
+  const auto columns = spec.axis_columns();
+  if (!o.quiet) {
+    fmt::print("sweep: {} cells in {}{}, {} already done, {} to run with {} job(s)\n", report.cells, dir,
+               o.shard_n > 1 ? fmt::format(" (shard {}/{} of {})", o.shard_i, o.shard_n, spec.size()) : "",
+               report.skipped, pending.size(), o.jobs);
+    if (results.repaired() > 0) fmt::print("sweep: dropped {} torn line(s) from results.csv\n", results.repaired());
+    std::fflush(stdout);
+  }
+
+  std::atomic<std::size_t> next{0};
+  std::mutex print;
+  long finished = 0;
+  auto worker = [&] {
+    for (std::size_t k = next++; k < pending.size(); k = next++) {
+      const SweepCell& cell = *pending[k];
+      const std::string run_dir = fmt::format("{}/cells/{}", dir, cell.index);
+      std::string outcome;
+      bool ok = true;
+      try {
+        fs::remove_all(run_dir);  // a cell interrupted before its row was written starts over
+        TrainOptions topt;
+        topt.quiet = true;
+        const auto summary = train(cell.config, run_dir, false, topt);
+        results.append(row_of(cell, seed_axis, summary));
+        if (!o.keep_checkpoints) fs::remove_all(run_dir + "/checkpoints");
+        outcome = summary.at("success").get<bool>()
+                      ? fmt::format("success at {} steps", summary.at("timesteps").get<long>())
+                      : fmt::format("no success in {} steps", summary.at("timesteps").get<long>());
+        outcome += fmt::format(", {:.1f} s", summary.at("wall_s").get<double>());
+      } catch (const std::exception& e) {
+        ok = false;
+        std::string what = e.what();
+        outcome = "FAILED: " + what.substr(0, what.find('\n'));
+      }
+      std::lock_guard<std::mutex> lock(print);
+      ++finished;
+      if (!ok) ++report.failed;
+      if (o.quiet && ok) continue;
+      const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double eta = elapsed / finished * static_cast<double>(pending.size() - finished);
+      std::vector<std::string> what;
+      for (std::size_t c = 0; c < columns.size(); ++c) what.push_back(columns[c] + "=" + cell.labels[c]);
+      fmt::print("sweep: {}/{} | cell {} [{}] {} | elapsed {}, ETA {}\n", report.skipped + finished,
+                 report.cells, cell.index, fmt::join(what, " "), outcome, duration(elapsed), duration(eta));
+      std::fflush(stdout);
+    }
+  };
+  std::vector<std::thread> threads;
+  const int n_threads = std::min<int>(o.jobs, std::max<int>(1, static_cast<int>(pending.size())));
+  for (int j = 0; j < n_threads; ++j) threads.emplace_back(worker);
+  for (auto& t : threads) t.join();
+  report.ran = finished - report.failed;
+  report.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return report;
+}
+
+MergeReport merge_sweeps(const std::vector<std::string>& dirs, const std::string& out) {
+  if (dirs.empty()) throw UserError("merge needs at least one sweep directory");
+  std::string spec_text;
+  for (const auto& d : dirs) {
+    const std::string file = d + "/spec.toml";
+    if (!fs::exists(file)) throw UserError(fmt::format("'{}' is not a sweep directory (no spec.toml)", d));
+    const std::string text = read_text(file);
+    if (spec_text.empty()) spec_text = text;
+    else if (text != spec_text) throw UserError(fmt::format("'{}' holds another sweep than '{}'", d, dirs[0]));
+  }
+  const SweepSpec spec = SweepSpec::from_string(spec_text, dirs[0] + "/spec.toml");
+  const std::string header = join_csv(results_header(spec));
+  std::map<long, std::vector<std::string>> rows;
+  MergeReport report;
+  report.cells = spec.size();
+  for (const auto& d : dirs) {
+    const std::string file = d + "/results.csv";
+    if (!fs::exists(file)) continue;  // a shard that never started: its cells are missing
+    std::string found;
+    for (auto& r : read_results(file, found)) {
+      if (found != header) throw UserError(fmt::format("'{}' has other columns than its spec", file));
+      if (r.cell < 0 || r.cell >= spec.size())
+        throw UserError(fmt::format("'{}' has cell {} outside the grid", file, r.cell));
+      if (!rows.emplace(r.cell, std::move(r.fields)).second) ++report.duplicates;
+    }
+  }
+  for (long c = 0; c < spec.size(); ++c)
+    if (!rows.count(c)) report.missing.push_back(c);
+  report.present = static_cast<long>(rows.size());
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) throw UserError(fmt::format("cannot create '{}': {}", out, ec.message()));
+  std::string text = header + "\n";
+  for (const auto& [c, f] : rows) text += join_csv(f) + "\n";
+  write_file_atomic(out + "/spec.toml", spec_text);
+  write_file_atomic(out + "/results.csv", text);
+  return report;
+}
+
+}  // namespace nlinkrl
