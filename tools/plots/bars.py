@@ -1,0 +1,40 @@
+#!/usr/bin/env python3
+"""Successes per value of one column (paper Fig. 7: successful trainings per decay function).
+
+  bars.py runs/fig7/results.csv --by curriculum.function --title "1 link, [1 n]" --out docs/figures/fig7.png"""
+import argparse
+import collections
+
+from common import load, plt, save
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("results")
+    p.add_argument("--by", default="curriculum.function")
+    p.add_argument("--title", default="")
+    p.add_argument("--out", required=True)
+    a = p.parse_args()
+    rows = load(a.results)
+    if a.by not in rows[0]:
+        raise SystemExit(f"{a.results}: no column '{a.by}'")
+    total, ok = collections.Counter(), collections.Counter()
+    for r in rows:
+        total[r[a.by]] += 1
+        ok[r[a.by]] += r["success"]
+    keys = sorted(total, key=lambda k: -ok[k])
+    fig, ax = plt.subplots(figsize=(1.2 + 1.1 * len(keys), 3.2))
+    bars = ax.bar(keys, [ok[k] for k in keys], color="tab:blue")
+    for b, k in zip(bars, keys):
+        ax.text(b.get_x() + b.get_width() / 2, b.get_height(), f"{ok[k]}/{total[k]}", ha="center", va="bottom", fontsize=8)
+    ax.set_ylabel("successful trainings")
+    ax.set_xlabel(a.by)
+    ax.set_ylim(0, max(total.values()) * 1.12)
+    ax.set_title(a.title, fontsize=10)
+    save(fig, a.out)
+    for k in keys:
+        print(f"{k}: {ok[k]}/{total[k]}")
+
+
+if __name__ == "__main__":
+    main()
