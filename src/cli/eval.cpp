@@ -9,6 +9,7 @@
 
 #include "commands.hpp"
 #include "nlinkrl/eval/evaluator.hpp"
+#include "nlinkrl/io/policy_controller.hpp"
 #include "nlinkrl/io/policy_file.hpp"
 #include "nlinkrl/io/threads.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
@@ -23,7 +24,7 @@ struct EvalFlags {
   std::uint64_t seed = 12345;
   double max_test_error = 0, x_init = 0;
   ModelOptions model;
-  bool json = false;
+  bool json = false, torchscript = false;
 };
 
 int run_eval(const EvalFlags& f, const CLI::App& app) {
@@ -36,7 +37,9 @@ int run_eval(const EvalFlags& f, const CLI::App& app) {
   if (app.count("--tests")) task.n_test = f.tests;
   if (task.n_test < 1) throw UserError(fmt::format("--tests must be >= 1, got {}", task.n_test));
   const PendulumModel model(mo, task);
-  TorchScriptController controller(loaded.module);
+  PolicyController pc =
+      make_policy_controller(loaded, f.torchscript ? ForwardPath::kTorchScript : ForwardPath::kFast);
+  Controller& controller = *pc.controller;
 
   if (!f.dump_actions.empty()) {
     // A fixed batch of states (uniform in +-4 x_init from --seed) and the forces for them.
@@ -66,12 +69,13 @@ int run_eval(const EvalFlags& f, const CLI::App& app) {
     for (double e : r.errors) errors.push_back(std::isfinite(e) ? nlohmann::json(e) : nlohmann::json(nullptr));
     nlohmann::json j = {{"policy", f.policy}, {"system", model.describe()}, {"tests", r.tests},
                         {"passed", r.passed}, {"required", p.required_passes()}, {"pass", r.pass},
-                        {"max_test_error", task.max_test_error}, {"n_eval", p.n_eval}, {"seed", f.seed},
+                        {"forward", pc.description}, {"max_test_error", task.max_test_error}, {"n_eval", p.n_eval}, {"seed", f.seed},
                         {"errors", errors}};
     fmt::print("{}\n", j.dump());
   } else {
     fmt::print("{}: {} ({} tests of {} steps, chi_test = {:g}, seed {})\n", f.policy, model.describe(), r.tests,
                p.n_eval, task.max_test_error, f.seed);
+    fmt::print("  {}\n", pc.description);
     for (int k = 0; k < r.tests; ++k) {
       const bool ok = std::isfinite(r.errors[k]) && r.errors[k] < task.max_test_error;
       fmt::print("  test {:>3}: e = {:<12} {}\n", k + 1,
@@ -96,6 +100,8 @@ void add_eval(CLI::App& root, Runner& run) {
   app->add_option("--x-init", f->x_init, "initial states uniform in +-x_init (default from the policy)");
   add_model_options(*app, f->model, false);
   app->add_flag("--json", f->json, "one JSON object instead of the table");
+  app->add_flag("--torchscript", f->torchscript,
+                "run the TorchScript module even for nlinkrl policy files (slower; for checks)");
   app->add_option("--dump-actions", f->dump_actions, "write states and forces of a fixed batch as CSV");
   app->add_option("--dump-count", f->dump_count, "states in the --dump-actions batch")->capture_default_str();
   app->callback([f, app, &run] { run = [f, app] { return run_eval(*f, *app); }; });

@@ -12,6 +12,7 @@
 
 #include "commands.hpp"
 #include "nlinkrl/eval/stability_zone.hpp"
+#include "nlinkrl/io/policy_controller.hpp"
 #include "nlinkrl/io/policy_file.hpp"
 #include "nlinkrl/io/threads.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
@@ -29,7 +30,7 @@ struct ZoneFlags {
   std::uint64_t seed = 1;
   double x_init = 0;
   ModelOptions model;
-  bool no_plot = false;
+  bool no_plot = false, torchscript = false;
 };
 
 std::vector<std::string> split(const std::string& s, char sep) {
@@ -128,11 +129,15 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
   int nx = 0, ny = 0;
   parse_grid(f.grid, nx, ny);
 
-  // One controller per thread, each with its own copy of the module.
-  std::vector<std::unique_ptr<TorchScriptController>> owned;
+  // One controller per thread (own scratch; own copy of the module on the TorchScript path).
+  const ForwardPath want = f.torchscript ? ForwardPath::kTorchScript : ForwardPath::kFast;
+  std::vector<std::unique_ptr<Controller>> owned;
   std::vector<Controller*> controllers;
+  std::string forward_path;
   for (int t = 0; t < f.threads; ++t) {
-    owned.push_back(std::make_unique<TorchScriptController>(t == 0 ? loaded.module : loaded.module.clone()));
+    PolicyController pc = make_policy_controller(loaded, want, t > 0);
+    if (t == 0) forward_path = pc.description;
+    owned.push_back(std::move(pc.controller));
     controllers.push_back(owned.back().get());
   }
   const std::string script = f.no_plot ? "" : find_plot_script(f.plot_script);
@@ -165,6 +170,7 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
 
     fmt::print("zone {} x {} of {} ({}): {}x{} cells, {} tests each, {} thread(s)\n", an, bn, f.policy,
                model.describe(), nx, ny, spec.tests_per_cell, controllers.size());
+    fmt::print("  {}\n", forward_path);
     std::fflush(stdout);
     const ZoneResult r = run_zone(model, spec, controllers);
     const double area = zone_area(spec, r, 0.9);
@@ -206,6 +212,7 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
         {"test_steps", r.test_steps},
         {"test_steps_per_second", r.test_steps / std::max(r.wall_seconds, 1e-9)},
         {"threads", controllers.size()},
+        {"forward", forward_path},
         {"title", title},
         {"overlay", overlay.empty() ? nlohmann::json(nullptr) : nlohmann::json(overlay)},
     };
@@ -254,6 +261,8 @@ void add_zone(CLI::App& root, Runner& run) {
   app->add_option("--batch", f->batch, "tests simulated together per thread")->capture_default_str();
   app->add_option("--plot-script", f->plot_script, "plotting script (default tools/plot_zone.py)");
   app->add_flag("--no-plot", f->no_plot, "write only zone.csv and zone.json");
+  app->add_flag("--torchscript", f->torchscript,
+                "run the TorchScript module even for nlinkrl policy files (slower; for checks)");
   add_model_options(*app, f->model, false);
   app->callback([f, app, &run] { run = [f, app] { return run_zone_cmd(*f, *app); }; });
 }

@@ -1,0 +1,48 @@
+// The fast forward of our own policy files: a tanh MLP (or a single linear layer) in float,
+// batch as columns, with Eigen. LibTorch's per-op overhead and the generic OpenBLAS kernel it
+// gets on this CPU made the TorchScript forward the zone's bottleneck; this computes the same
+// function as actor_module() / lqr_module() (same float inputs, float weights; only the
+// summation order and tanh's last bits differ).
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "nlinkrl/eval/controller.hpp"
+
+namespace nlinkrl {
+
+struct MlpLayer {
+  Eigen::MatrixXf weight;  // out x in
+  Eigen::VectorXf bias;    // out
+};
+
+// How the last layer's output becomes a force.
+struct MlpHead {
+  enum class Kind { kClamp, kArgmax } kind = Kind::kClamp;
+  // kClamp: one output a, force = clamp(a, -limit, limit) * scale.
+  // kArgmax: two logits, force = +scale if the second is larger, else -scale (torch.argmax
+  // returns the first of equal values).
+  float limit = 1.0f;
+  float scale = 1.0f;
+};
+
+class MlpController : public Controller {
+ public:
+  // tanh after every layer but the last. Throws UserError if the shapes do not chain.
+  MlpController(std::vector<MlpLayer> layers, MlpHead head);
+  void forces(const Eigen::MatrixXd& states, Eigen::VectorXd& forces) override;
+
+  int inputs() const { return static_cast<int>(layers_.front().weight.cols()); }
+  const std::vector<MlpLayer>& layers() const { return layers_; }
+  const MlpHead& head() const { return head_; }
+
+ private:
+  std::vector<MlpLayer> layers_;
+  MlpHead head_;
+  Eigen::MatrixXf x_;            // D x B inputs
+  std::vector<Eigen::MatrixXf> h_;  // per layer, out x block
+};
+
+}  // namespace nlinkrl

@@ -1,0 +1,60 @@
+#include "nlinkrl/eval/mlp_controller.hpp"
+
+#include <algorithm>
+
+#include <fmt/format.h>
+
+#include "nlinkrl/util/error.hpp"
+
+namespace nlinkrl {
+
+namespace {
+// Columns per pass: 64 x 256 floats (64 KB) per hidden layer stay in L2 between layers.
+constexpr Eigen::Index kBlock = 256;
+}  // namespace
+
+MlpController::MlpController(std::vector<MlpLayer> layers, MlpHead head) : layers_(std::move(layers)), head_(head) {
+  if (layers_.empty()) throw UserError("an MLP controller needs at least one layer");
+  for (size_t i = 0; i < layers_.size(); ++i) {
+    const auto& l = layers_[i];
+    if (l.bias.size() != l.weight.rows() || (i > 0 && l.weight.cols() != layers_[i - 1].weight.rows()))
+      throw UserError(fmt::format("MLP layer {} has mismatched shapes", i));
+  }
+  const Eigen::Index outs = layers_.back().weight.rows();
+  if (outs != (head_.kind == MlpHead::Kind::kArgmax ? 2 : 1))
+    throw UserError(fmt::format("MLP head expects {} outputs, the last layer has {}",
+                                head_.kind == MlpHead::Kind::kArgmax ? 2 : 1, outs));
+  h_.resize(layers_.size());
+}
+
+void MlpController::forces(const Eigen::MatrixXd& states, Eigen::VectorXd& forces) {
+  const Eigen::Index b = states.rows();
+  if (states.cols() != inputs())
+    throw UserError(fmt::format("MLP controller takes {} state components, got {}", inputs(), states.cols()));
+  x_ = states.transpose().cast<float>();  // the TorchScript module also casts to float first
+  forces.resize(b);
+  const size_t last = layers_.size() - 1;
+  for (Eigen::Index c0 = 0; c0 < b; c0 += kBlock) {
+    const Eigen::Index n = std::min(kBlock, b - c0);
+    for (size_t i = 0; i <= last; ++i) {
+      const auto& l = layers_[i];
+      auto& h = h_[i];
+      h.resize(l.weight.rows(), n);
+      if (i == 0)
+        h.noalias() = l.weight * x_.middleCols(c0, n);
+      else
+        h.noalias() = l.weight * h_[i - 1];
+      h.colwise() += l.bias;
+      if (i < last) h = h.array().tanh();  // Eigen's vectorised rational tanh
+    }
+    const auto& out = h_[last];
+    if (head_.kind == MlpHead::Kind::kArgmax) {
+      for (Eigen::Index k = 0; k < n; ++k) forces[c0 + k] = out(1, k) > out(0, k) ? head_.scale : -head_.scale;
+    } else {
+      for (Eigen::Index k = 0; k < n; ++k)
+        forces[c0 + k] = static_cast<double>(std::clamp(out(0, k), -head_.limit, head_.limit) * head_.scale);
+    }
+  }
+}
+
+}  // namespace nlinkrl

@@ -1,0 +1,182 @@
+// The Eigen fast path of our policy files computes the TorchScript module's forces (within
+// float rounding on random states) and leaves zone fractions unchanged; other modules fall back.
+#include <algorithm>
+#include <chrono>
+#include <random>
+#include <string>
+
+#include <catch2/catch.hpp>
+
+#include "nlinkrl/eval/stability_zone.hpp"
+#include "nlinkrl/io/policy_controller.hpp"
+#include "nlinkrl/io/policy_file.hpp"
+#include "nlinkrl/io/threads.hpp"
+
+using namespace nlinkrl;
+
+namespace {
+
+std::string model_path(const std::string& name) { return std::string(NLINKRL_SOURCE_DIR) + "/models/" + name; }
+
+// States of several scales: near the upright, zone-sized, and large enough to clamp.
+Eigen::MatrixXd random_states(int rows, int dim, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  Eigen::MatrixXd s(rows, dim);
+  const double scales[] = {0.05, 0.4, 2.0};
+  for (int r = 0; r < rows; ++r) {
+    std::uniform_real_distribution<double> u(-scales[r % 3], scales[r % 3]);
+    for (int c = 0; c < dim; ++c) s(r, c) = u(rng);
+  }
+  return s;
+}
+
+// The same network in double precision from the same float weights and float-rounded inputs:
+// the function both paths approximate.
+Eigen::VectorXd exact_forces(const MlpController& c, const Eigen::MatrixXd& states) {
+  Eigen::MatrixXd h = states.transpose().cast<float>().cast<double>();
+  const auto& layers = c.layers();
+  for (size_t i = 0; i < layers.size(); ++i) {
+    Eigen::MatrixXd z = layers[i].weight.cast<double>() * h;
+    z.colwise() += layers[i].bias.cast<double>();
+    h = i + 1 < layers.size() ? Eigen::MatrixXd(z.array().tanh()) : z;
+  }
+  const MlpHead& head = c.head();
+  Eigen::VectorXd f(states.rows());
+  for (int k = 0; k < f.size(); ++k)
+    f[k] = head.kind == MlpHead::Kind::kArgmax
+               ? (h(1, k) > h(0, k) ? head.scale : -head.scale)
+               : std::clamp(h(0, k), -double(head.limit), double(head.limit)) * head.scale;
+  return f;
+}
+
+}  // namespace
+
+TEST_CASE("the fast forward equals the TorchScript forward within float rounding", "[zone][fast]") {
+  use_threads(1);
+  for (const std::string name : {"ppo_1link.pt", "ppo_2link.pt", "ppo_3link.pt"}) {
+    INFO(name);
+    const LoadedPolicy p = load_policy(model_path(name));
+    const int dim = model_from_meta(p.meta).state_dim();
+    std::string why;
+    auto fast = extract_mlp(p, &why);
+    INFO(why);
+    REQUIRE(fast != nullptr);
+    TorchScriptController ts(p.module);
+    // 1000 rows: several of the 256-column blocks and a partial one.
+    const Eigen::MatrixXd s = random_states(1000, dim, 17);
+    Eigen::VectorXd a, b;
+    fast->forces(s, a);
+    ts.forces(s, b);
+    REQUIRE(a.size() == b.size());
+    const Eigen::VectorXd e = exact_forces(*fast, s);
+    const double fast_err = (a - e).cwiseAbs().maxCoeff(), ts_err = (b - e).cwiseAbs().maxCoeff();
+    const double diff = (a - b).cwiseAbs().maxCoeff();
+    WARN(name << ": |fast - torchscript| " << diff << " N, |fast - exact| " << fast_err
+              << " N, |torchscript - exact| " << ts_err << " N");
+    // 1e-5 N absolute holds for 1 link (12 N); at 40-60 N it is 2-3 float ulps of the force,
+    // and TorchScript's own float forward is 2.3-2.6e-5 N from the exact one. So: within
+    // 1e-6 of f_cart of TorchScript, and no less accurate than TorchScript.
+    const double fmax = p.meta["task"]["force_max"].get<double>();
+    CHECK(diff <= std::max(1e-5, 1e-6 * fmax));
+    CHECK(fast_err <= ts_err + 1e-5);
+    // Both sides of the clamp occur, so the head is exercised too.
+    CHECK(a.maxCoeff() == fmax);
+    CHECK(a.minCoeff() == -fmax);
+  }
+  for (const std::string name : {"lqr_1link.pt", "lqr_2link.pt", "lqr_3link.pt"}) {
+    INFO(name);
+    const LoadedPolicy p = load_policy(model_path(name));
+    const int dim = model_from_meta(p.meta).state_dim();
+    auto fast = extract_mlp(p);
+    REQUIRE(fast != nullptr);
+    TorchScriptController ts(p.module);
+    const Eigen::MatrixXd s = random_states(999, dim, 18);
+    Eigen::VectorXd a, b;
+    fast->forces(s, a);
+    ts.forces(s, b);
+    // -K s sums terms of up to |K_i s_i| ~ 1e3 N in float, so the two summation orders may
+    // differ by a few float ulps of that sum, not of the (clamped) result.
+    const Eigen::VectorXf gain = fast->layers()[0].weight.row(0).transpose();
+    for (int r = 0; r < s.rows(); ++r) {
+      const double terms = (s.row(r).transpose().cast<float>().cwiseProduct(gain)).cwiseAbs().sum();
+      CHECK(std::abs(a[r] - b[r]) <= 1e-5 + 4 * dim * 6e-8 * terms);
+    }
+  }
+}
+
+TEST_CASE("a module that is not what its metadata says takes the TorchScript path", "[zone][fast]") {
+  use_threads(1);
+  LoadedPolicy p = load_policy(model_path("ppo_1link.pt"));
+  // Same parameters and metadata, a different forward (no clamp, double the force).
+  torch::jit::Module other("NlinkrlActor");
+  for (const char* name : {"w0", "b0", "w1", "b1", "w2", "b2"})
+    other.register_parameter(name, p.module.attr(name).toTensor(), false);
+  p.module = other;
+  p.module.define(
+      "def forward(self, states):\n"
+      "    x = states.float()\n"
+      "    h = torch.tanh(torch.matmul(x, self.w0.t()) + self.b0)\n"
+      "    h = torch.tanh(torch.matmul(h, self.w1.t()) + self.b1)\n"
+      "    return (torch.matmul(h, self.w2.t()) + self.b2) * 24.0\n");
+  std::string why;
+  CHECK(extract_mlp(p, &why) == nullptr);
+  CHECK(why.find("probe") != std::string::npos);
+  const PolicyController pc = make_policy_controller(p, ForwardPath::kFast);
+  CHECK(pc.path == ForwardPath::kTorchScript);
+  // Unknown kinds are not guessed at either.
+  LoadedPolicy q = load_policy(model_path("ppo_1link.pt"));
+  q.meta["kind"] = "other";
+  CHECK(make_policy_controller(q, ForwardPath::kFast).path == ForwardPath::kTorchScript);
+  CHECK(make_policy_controller(load_policy(model_path("ppo_1link.pt")), ForwardPath::kFast).path ==
+        ForwardPath::kFast);
+}
+
+TEST_CASE("zone fractions are the same on the fast and the TorchScript path", "[zone][fast]") {
+  use_threads(1);
+  const LoadedPolicy p = load_policy(model_path("ppo_2link.pt"));
+  const PendulumModel model = model_from_meta(p.meta);
+  ZoneSpec spec;
+  spec.axis[0] = {"phi1", state_index(model, "phi1"), -0.3, 0.3, 4};
+  spec.axis[1] = {"phi2", state_index(model, "phi2"), -0.3, 0.3, 4};
+  spec.tests_per_cell = 5;
+  spec.seed = 3;
+  spec.protocol = EvalProtocol::from_task(model.task());
+  spec.batch = 32;
+  auto a0 = make_policy_controller(p, ForwardPath::kFast), a1 = make_policy_controller(p, ForwardPath::kFast);
+  auto t0 = make_policy_controller(p, ForwardPath::kTorchScript),
+       t1 = make_policy_controller(p, ForwardPath::kTorchScript, true);
+  REQUIRE(a0.path == ForwardPath::kFast);
+  const ZoneResult fast = run_zone(model, spec, {a0.controller.get(), a1.controller.get()});
+  const ZoneResult ts = run_zone(model, spec, {t0.controller.get(), t1.controller.get()});
+  CHECK(fast.passed == ts.passed);
+  int passed = 0, failed = 0;
+  for (int v : fast.passed) {
+    passed += v;
+    failed += spec.tests_per_cell - v;
+  }
+  CHECK(passed > 0);  // the grid crosses the zone's edge: the comparison means something
+  CHECK(failed > 0);
+}
+
+// Not run by default: `nlinkrl_tests "[.forward-speed]"` prints forces per second of both
+// paths for one zone batch (4096 states, one thread), the measurement in docs/zones.md.
+TEST_CASE("forward speed of the fast and the TorchScript path", "[.forward-speed]") {
+  use_threads(1);
+  for (const std::string name : {"ppo_2link.pt", "lqr_2link.pt"}) {
+    const LoadedPolicy p = load_policy(model_path(name));
+    const Eigen::MatrixXd s = random_states(4096, model_from_meta(p.meta).state_dim(), 5);
+    for (ForwardPath path : {ForwardPath::kFast, ForwardPath::kTorchScript}) {
+      auto pc = make_policy_controller(p, path);
+      Eigen::VectorXd f;
+      pc.controller->forces(s, f);  // warm-up
+      double best = 1e30;
+      for (int rep = 0; rep < 7; ++rep) {  // best of 7: the machine is shared
+        const auto t0 = std::chrono::steady_clock::now();
+        for (int i = 0; i < 20; ++i) pc.controller->forces(s, f);
+        best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / 20);
+      }
+      WARN(name << " " << pc.description << ": " << best * 1e6 << " us per 4096-state batch, "
+                << 4096 / best << " forces/s");
+    }
+  }
+}
