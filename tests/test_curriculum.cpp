@@ -219,5 +219,5 @@ TEST_CASE("the trainer can hold either curriculum through CurriculumPolicy", "[c
   // A fixed schedule ignores rollouts; the adaptive one withdraws help after a good one.
   for (auto& p : all) p->on_rollout(1.0);
   CHECK(all[0]->coefficients(0).stiffness == std::vector<double>{1, 0.8});
-  CHECK(all[1]->coefficients(0).stiffness[1] == 0.8 * 0.75);
+  CHECK(all[1]->coefficients(0).stiffness[1] == Approx(0.8 * 0.2));  // max_step 0.8 at score 1
 }

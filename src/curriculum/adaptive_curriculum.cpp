@@ -15,17 +15,21 @@ void AdaptiveParams::check() const {
   auto fail = [](const char* what, double v, const std::string& rule) {
     throw UserError(fmt::format("adaptive curriculum {} must be {}, got {}", what, rule, v));
   };
-  if (!std::isfinite(threshold)) fail("threshold", threshold, "finite");
-  if (!std::isfinite(lower_threshold) || lower_threshold > threshold)
-    fail("lower threshold", lower_threshold, fmt::format("finite and <= threshold {}", threshold));
-  if (!(step > 0 && step < 1)) fail("step", step, "in (0, 1)");
-  if (!(restore >= 0 && restore <= 1)) fail("restore", restore, "in [0, 1]");
-  if (!(floor >= 0 && floor < 1)) fail("floor", floor, "in [0, 1)");
+  if (!(min_step > 0 && min_step < 1)) fail("min_step", min_step, "in (0, 1)");
+  if (!(max_step >= min_step && max_step < 1))
+    fail("max_step", max_step, fmt::format("in [min_step {}, 1)", min_step));
+  if (!(floor > 0 && floor < 1)) fail("floor", floor, "in (0, 1)");
+}
+
+int AdaptiveParams::max_rollouts() const {
+  // Counted the way update() computes, so the bound is exact in floating point too.
+  int n = 0;
+  for (double l = 1.0; l >= floor; l *= 1.0 - min_step) ++n;
+  return n;
 }
 
 bool AdaptiveParams::operator==(const AdaptiveParams& o) const {
-  return threshold == o.threshold && lower_threshold == o.lower_threshold && step == o.step &&
-         restore == o.restore && floor == o.floor;
+  return min_step == o.min_step && max_step == o.max_step && floor == o.floor;
 }
 
 AdaptiveCurriculum::AdaptiveCurriculum(std::vector<double> control_values, AdaptiveParams params,
@@ -42,13 +46,13 @@ void AdaptiveCurriculum::update(double score) {
   ++state_.rollouts;
   // Once off, the help stays off: evaluations test the unassisted system, and training after
   // the end must be bit-identical to training without a curriculum.
-  if (state_.level == 0.0 || !std::isfinite(score)) return;
-  if (score >= params_.threshold) {
-    const double next = state_.level * (1.0 - params_.step);
-    state_.level = next < params_.floor ? 0.0 : next;
-  } else if (score < params_.lower_threshold) {
-    state_.level = std::min(1.0, state_.level + params_.restore);
-  }
+  if (state_.level == 0.0) return;
+  // Never give help back, and always take some away: a level that can rise or hold stalls
+  // where the agent leans on the last bit of help (measured: 0.1-0.2 for ever).
+  const double s = std::isfinite(score) ? std::clamp(score, 0.0, 1.0) : 0.0;
+  const double w = params_.min_step + (params_.max_step - params_.min_step) * s;
+  const double next = state_.level * (1.0 - w);
+  state_.level = next < params_.floor ? 0.0 : next;
 }
 
 void AdaptiveCurriculum::restore(const AdaptiveState& s) {
@@ -75,10 +79,8 @@ nlohmann::json AdaptiveCurriculum::to_json() const {
   return {{"type", "adaptive"},
           {"control_values", c0_},
           {"zeta", zeta_},
-          {"threshold", params_.threshold},
-          {"lower_threshold", params_.lower_threshold},
-          {"step", params_.step},
-          {"restore", params_.restore},
+          {"min_step", params_.min_step},
+          {"max_step", params_.max_step},
           {"floor", params_.floor},
           {"state", {{"level", state_.level}, {"rollouts", state_.rollouts}}}};
 }
@@ -89,10 +91,8 @@ AdaptiveCurriculum AdaptiveCurriculum::from_json_config(const nlohmann::json& j)
       throw UserError(fmt::format("curriculum state: type '{}' is not 'adaptive'",
                                   j.at("type").get<std::string>()));
     AdaptiveParams p;
-    p.threshold = j.at("threshold").get<double>();
-    p.lower_threshold = j.at("lower_threshold").get<double>();
-    p.step = j.at("step").get<double>();
-    p.restore = j.at("restore").get<double>();
+    p.min_step = j.at("min_step").get<double>();
+    p.max_step = j.at("max_step").get<double>();
     p.floor = j.at("floor").get<double>();
     AdaptiveCurriculum a(j.at("control_values").get<std::vector<double>>(), p,
                          j.at("zeta").get<double>());
@@ -113,10 +113,9 @@ void AdaptiveCurriculum::from_json(const nlohmann::json& j) {
 }
 
 std::string AdaptiveCurriculum::describe() const {
-  return fmt::format(
-      "adaptive {} zeta={} threshold={} lower={} step={} restore={} floor={} (level {})",
-      fmt::join(c0_, ","), zeta_, params_.threshold, params_.lower_threshold, params_.step,
-      params_.restore, params_.floor, state_.level);
+  return fmt::format("adaptive {} zeta={} min_step={} max_step={} floor={} (level {})",
+                     fmt::join(c0_, ","), zeta_, params_.min_step, params_.max_step,
+                     params_.floor, state_.level);
 }
 
 }  // namespace nlinkrl

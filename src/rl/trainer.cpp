@@ -86,7 +86,7 @@ std::uint64_t reeval_seed(std::uint64_t seed, int set) { return seed * 1000003UL
 
 const char* kProgressHeader =
     "rollout,timesteps,mean_reward,loss,policy_loss,value_loss,entropy,approx_kl,clip_fraction,"
-    "std,cl_level,eval_tests,eval_passed,eval_pass,wall_s,steps_per_s";
+    "std,cl_level,cl_score,eval_tests,eval_passed,eval_pass,wall_s,steps_per_s";
 
 }  // namespace
 
@@ -289,9 +289,10 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
     const double rate = n_steps * K / std::max(1e-9, seconds_since(t_rollout));
     const double level = curriculum ? curriculum->level(st.timesteps) : 0.0;
     progress_rows.push_back(fmt::format(
-        "{},{},{:.6f},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{},{},{},{:.3f},{:.0f}", st.rollouts,
-        st.timesteps, mean_reward, losses.loss, losses.policy_loss, losses.value_loss, losses.entropy,
-        losses.approx_kl, losses.clip_fraction, std::exp(policy.log_std()), level,
+        "{},{},{:.6f},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6f},{},{},{},{:.3f},{:.0f}",
+        st.rollouts, st.timesteps, mean_reward, losses.loss, losses.policy_loss, losses.value_loss,
+        losses.entropy, losses.approx_kl, losses.clip_fraction, std::exp(policy.log_std()), level,
+        curriculum ? score.value() : 0.0,
         evaluated ? last_eval.tests : 0, evaluated ? last_eval.passed : 0,
         evaluated ? (last_eval.pass ? "1" : "0") : "", wall, rate));
     save_progress();

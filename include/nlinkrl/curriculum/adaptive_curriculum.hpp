@@ -1,16 +1,16 @@
 // Adaptive curriculum (beyond the paper; docs/curriculum.md): only the initial control values
-// c0 are given; the assistance level l in [0, 1] follows the agent's performance instead of
-// a fixed list of decay steps. Coefficients: k_j = l * c0_j, d_j = zeta * l * c0_j.
+// c0 are given; the assistance level l in [0, 1] is withdrawn at a pace set by the agent's
+// performance instead of by a list of decay steps. Coefficients: k_j = l * c0_j,
+// d_j = zeta * l * c0_j.
 //
-// Rule, applied once per rollout by update(score), score being RolloutScore::value(): the
-// rollout's mean per-step reward with steps lost to early terminations counted as 0 (the
-// plain mean per-step reward cannot tell a falling policy from a balancing one, see
-// rollout_score.hpp):
-//   finished (l == 0):              nothing changes, ever again;
-//   score >= threshold:             l <- l * (1 - step), and l <- 0 if that is below floor;
-//   score <  lower_threshold:       l <- min(1, l + restore);
-//   otherwise (or not finite):      l unchanged.
-// Deterministic; the whole mutable state is AdaptiveState (saved by to_json()).
+// Rule, applied once per rollout by update(score), score being RolloutScore::value() (the
+// rollout's mean normalised episode return, in [0, 1]; rollout_score.hpp):
+//   w = min_step + (max_step - min_step) * clamp(score, 0, 1)     (NaN score: w = min_step)
+//   l <- l * (1 - w), and l <- 0 (for good) once that is below floor.
+// The level never rises: every rollout withdraws at least min_step of the help left, so it
+// reaches exactly 0 after at most max_rollouts() rollouts whatever the scores; an agent that
+// copes (score near 1) is weaned up to max_step per rollout. Deterministic; the whole
+// mutable state is AdaptiveState (saved by to_json()).
 #pragma once
 
 #include <vector>
@@ -20,17 +20,16 @@
 
 namespace nlinkrl {
 
-// Defaults and their reasons: docs/curriculum.md, "Adaptive curriculum".
+// The defaults, in one place; their reasons: docs/curriculum.md, "Adaptive curriculum".
 struct AdaptiveParams {
-  double threshold = 0.8;        // good rollout (score >= this): withdraw help
-  double lower_threshold = 0.5;  // poor rollout (score < this): give some help back
-  double step = 0.25;            // fraction of the remaining help withdrawn per good rollout
-  double restore = 0.05;         // level added back per poor rollout (absolute, capped at 1)
-  double floor = 0.02;           // below this the help is dropped to exactly 0 for good
+  double min_step = 0.5;  // fraction of the remaining help withdrawn per rollout at score 0
+  double max_step = 0.8;  // ... at score 1 (linear in between)
+  double floor = 0.05;    // below this the help is dropped to exactly 0 for good
 
-  // UserError naming the bad value: thresholds finite with lower_threshold <= threshold,
-  // 0 < step < 1, 0 <= restore <= 1, 0 <= floor < 1.
+  // UserError naming the bad value: 0 < min_step <= max_step < 1, 0 < floor < 1.
   void check() const;
+  // Upper bound on the rollouts from level 1 to 0: the smallest n with (1-min_step)^n < floor.
+  int max_rollouts() const;
   bool operator==(const AdaptiveParams& o) const;
   bool operator!=(const AdaptiveParams& o) const { return !(*this == o); }
 };
