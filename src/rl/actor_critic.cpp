@@ -88,10 +88,14 @@ void ActorCritic::mlp_eigen(const Eigen::Ref<const Eigen::MatrixXf>& x, const st
   auto b = [&](const Layer& l) {
     return Eigen::Map<const Eigen::VectorXf>(p + l.offset + l.rows * l.cols, l.rows);
   };
+  // Bias and tanh as two statements: Eigen 3.4 does not vectorise through a colwise
+  // broadcast, and the scalar tanh alone was half of a training's time.
   h1_.noalias() = W(layers[0]) * x;
-  h1_ = (h1_.colwise() + b(layers[0])).array().tanh();
+  h1_.colwise() += b(layers[0]);
+  h1_ = h1_.array().tanh();
   h2_.noalias() = W(layers[1]) * h1_;
-  h2_ = (h2_.colwise() + b(layers[1])).array().tanh();
+  h2_.colwise() += b(layers[1]);
+  h2_ = h2_.array().tanh();
   out.noalias() = W(layers[2]) * h2_;
   out.colwise() += b(layers[2]);
 }
@@ -114,9 +118,11 @@ void ActorCritic::forward_train(const Eigen::Ref<const Eigen::MatrixXf>& x, bool
   };
   t.x = x;
   t.h1.noalias() = W(layers[0]) * x;
-  t.h1 = (t.h1.colwise() + b(layers[0])).array().tanh();
+  t.h1.colwise() += b(layers[0]);  // separate from tanh: see mlp_eigen
+  t.h1 = t.h1.array().tanh();
   t.h2.noalias() = W(layers[1]) * t.h1;
-  t.h2 = (t.h2.colwise() + b(layers[1])).array().tanh();
+  t.h2.colwise() += b(layers[1]);
+  t.h2 = t.h2.array().tanh();
   t.out.noalias() = W(layers[2]) * t.h2;
   t.out.colwise() += b(layers[2]);
 }
