@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Successes per value of one column (paper Fig. 7: successful trainings per decay function).
 
   bars.py runs/fig7/results.csv --by curriculum.function --title "1 link, [1 n]" --out docs/figures/fig7.png"""

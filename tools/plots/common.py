@@ -45,6 +45,8 @@ def save(fig, out):
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     root, ext = os.path.splitext(out)
     tmp = f"{root}.tmp.{os.getpid()}{ext}"
+    if not fig.get_constrained_layout():
+        fig.tight_layout()
     fig.savefig(tmp, dpi=130, bbox_inches="tight")
     plt.close(fig)
     os.replace(tmp, out)

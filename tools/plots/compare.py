@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Best CL scheme vs baseline on the same cases (paper Table 5 / Fig. 10 box plots and
 Fig. 11 per-case change). Each --pair is NAME BASELINE CL, each a results.csv or a directory
 of runs; cases are matched by seed.

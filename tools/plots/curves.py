@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Training curves from progress.csv (paper Fig. 4: discrete vs continuous action space):
 rollout mean reward over timesteps, one thin line per run and the median per group.
 

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Heatmap of a sweep (paper Figs. 8 and 9): mean timesteps of the cases in each cell over two
 axes, each cell annotated with its mean and successes; optionally one panel per value of a
 third axis (--facet, e.g. the decay factor for Fig. 8).
