@@ -10,6 +10,7 @@
 #include <catch2/catch.hpp>
 
 #include "nlinkrl/env/pendulum_batch.hpp"
+#include "nlinkrl/eval/lqr.hpp"
 
 using namespace nlinkrl;
 
@@ -59,5 +60,28 @@ TEST_CASE("friction work equals the energy lost (work-energy theorem)", "[env][f
     INFO("links = " << links << ": energy lost " << lost << " J, friction work " << work << " J");
     CHECK(work > 0.005);  // friction did something measurable
     CHECK(std::abs(lost - work) <= 2e-3 * work);
+  }
+}
+
+// Why the 2-link zones under friction are empty (docs/zones.md): near rest the smoothed
+// Coulomb torque is a stiff joint damper, f_rel m g L / eps = 0.98 N m s/rad at f_rel = 0.01,
+// eps = 0.01 rad/s, and the frictionless LQR gain is unstable on that linearised system;
+// the gain designed on it is stable. Prints the spectral radii.
+TEST_CASE("friction near rest is a joint damper that the frictionless LQR gain cannot handle", "[friction][lqr]") {
+  ModelOptions o;
+  o.links = 2;
+  const LqrDesign plain = design_lqr(PendulumModel(o));
+  for (double f : {0.01, 0.02}) {
+    o.friction = f;
+    const PendulumModel model(o);
+    const LqrDesign aware = design_lqr(model);  // Ad, Bd of the system with friction
+    LqrDesign mixed = aware;
+    mixed.K = plain.K;
+    const double rho_mixed = closed_loop_moduli(mixed).maxCoeff();
+    const double rho_aware = closed_loop_moduli(aware).maxCoeff();
+    WARN("f_rel = " << f << ": spectral radius with the frictionless gain " << rho_mixed
+                    << ", with the gain designed with friction " << rho_aware);
+    CHECK(rho_mixed > 1.0);
+    CHECK(rho_aware < 1.0);
   }
 }
