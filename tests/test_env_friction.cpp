@@ -10,6 +10,7 @@
 #include <catch2/catch.hpp>
 
 #include "nlinkrl/env/pendulum_batch.hpp"
+#include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/eval/lqr.hpp"
 
 using namespace nlinkrl;
@@ -84,4 +85,29 @@ TEST_CASE("friction near rest is a joint damper that the frictionless LQR gain c
     CHECK(rho_mixed > 1.0);
     CHECK(rho_aware < 1.0);
   }
+}
+
+// The failure comes from the near-rest damping f_rel m g L / eps, not from friction as such:
+// the same Coulomb torque with a 100x wider smoothing (eps = 1 rad/s) leaves the frictionless
+// LQR working. Evaluation of the 2.3 protocol, 10 tests, 2 links, f_rel = 0.01.
+TEST_CASE("the empty friction zone depends on the smoothing eps", "[friction][lqr]") {
+  ModelOptions o;
+  o.links = 2;
+  const LqrDesign plain = design_lqr(PendulumModel(o));
+  auto passed = [&](double eps) {
+    ModelOptions f = o;
+    f.friction = 0.01;
+    f.friction_eps = eps;
+    const PendulumModel model(f);
+    LinearController c(plain.K, model.task().force_max);
+    EvalProtocol p = EvalProtocol::from_task(model.task());
+    p.n_test = 10;
+    const EvalResult r = evaluate(model, c, p, 12345);
+    double worst = 0;
+    for (double e : r.errors) worst = std::max(worst, std::isfinite(e) ? e : 1e9);
+    WARN("eps = " << eps << " rad/s: " << r.passed << "/10 passed, worst error " << worst);
+    return r.passed;
+  };
+  CHECK(passed(0.01) == 0);
+  CHECK(passed(1.0) == 10);
 }
