@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Best CL scheme vs baseline on the same cases (paper Table 5 / Fig. 10 box plots and
 Fig. 11 per-case change). Each --pair is NAME BASELINE CL, each a results.csv or a directory
-of runs; cases are matched by seed.
+of runs; cases are matched by seed. Fig. 11's change is the paper's: how much faster each CL
+case is than the baseline mean, in % (positive = faster).
 
   compare.py --pair "1 link" runs/table4/1link runs/cl/1link_cl --pair "2 links" ... \
       --out-box docs/figures/fig10.png --out-change docs/figures/fig11.png"""
@@ -35,12 +36,12 @@ def main():
         ax.set_title(name, fontsize=10)
         ax.set_ylabel("timesteps to success")
         seeds = sorted(set(b) & set(c), key=int)
-        change = [100.0 * (c[s]["timesteps"] - b[s]["timesteps"]) / b[s]["timesteps"]
-                  if b[s]["success"] and c[s]["success"] else np.nan for s in seeds]
-        ax2.bar(seeds, change, color=["tab:green" if (v == v and v < 0) else "tab:red" for v in change])
+        base_mean = statistics.mean(tb) if tb else float("nan")
+        change = [100.0 * (base_mean - c[s]["timesteps"]) / base_mean if c[s]["success"] else np.nan for s in seeds]
+        ax2.bar(seeds, change, color=["tab:green" if (v == v and v > 0) else "tab:red" for v in change])
         ax2.axhline(0, color="black", lw=0.8)
         ax2.set_xlabel("case (seed)")
-        ax2.set_ylabel("change of timesteps with CL [%]")
+        ax2.set_ylabel("faster than baseline mean [%]")
         ax2.set_title(name, fontsize=10)
         mb, mc = (statistics.mean(tb) if tb else float("nan")), (statistics.mean(tc) if tc else float("nan"))
         print(f"| {name} | {len(tb)}/{len(b)} | {mb:.0f} | {len(tc)}/{len(c)} | {mc:.0f} | {100 * (mc - mb) / mb:+.1f} % |")

@@ -36,10 +36,16 @@ def main():
     cells = collections.defaultdict(list)
     for r in rows:
         cells[(r[a.facet] if a.facet else None, r[a.x], r[a.y])].append(r)
-    means = [r["timesteps"] for r in rows if r["success"]]
+    means = []
+    for c in cells.values():
+        ok = [r["timesteps"] for r in c if r["success"]]
+        if ok:
+            means.append(statistics.mean(ok))
     lo, hi = (min(means), max(means)) if means else (0, 1)
-    fig, axes = plt.subplots(1, len(facets), figsize=(1.0 + 0.75 * len(xs) * len(facets), 0.9 + 0.5 * len(ys)),
-                             squeeze=False)
+    if a.baseline:  # keep the baseline on the scale, so colours read as faster / slower
+        lo, hi = min(lo, a.baseline), max(hi, a.baseline)
+    fig, axes = plt.subplots(1, len(facets), figsize=(2.0 + 0.75 * len(xs) * len(facets), 1.2 + 0.5 * len(ys)),
+                             squeeze=False, layout="constrained")
     for ax, facet in zip(axes[0], facets):
         grid = np.full((len(ys), len(xs)), np.nan)
         for i, y in enumerate(ys):
@@ -51,7 +57,8 @@ def main():
                 label = f"{grid[i, j] / 1000:.1f}k" if ok else "-"
                 if len(ok) < len(c):
                     label += f"\n{len(ok)}/{len(c)}"
-                ax.text(j, i, label, ha="center", va="center", fontsize=6.5)
+                dark = ok and grid[i, j] > lo + 0.6 * (hi - lo)  # viridis_r: slow cells are dark
+                ax.text(j, i, label, ha="center", va="center", fontsize=6.5, color="white" if dark else "black")
         im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis_r", vmin=lo, vmax=hi)
         ax.set_xticks(range(len(xs)), xs, rotation=45, fontsize=7)
         ax.set_yticks(range(len(ys)), ys, fontsize=7)
