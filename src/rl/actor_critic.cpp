@@ -1,6 +1,7 @@
 #include "nlinkrl/rl/actor_critic.hpp"
 
 #include <cmath>
+#include <mutex>
 
 namespace nlinkrl {
 namespace {
@@ -28,6 +29,9 @@ ActorCritic::ActorCritic(int obs_dim, int hidden, bool discrete, double log_std_
   params_ = torch::zeros({offset}, torch::kFloat32);
 
   // Orthogonal init from LibTorch's generator seeded here: the same seed, the same network.
+  // That generator is global, so trainings in parallel threads (nlinkrl sweep) take turns.
+  static std::mutex global_generator;
+  std::lock_guard<std::mutex> lock(global_generator);
   torch::manual_seed(seed);
   torch::NoGradGuard no_grad;
   const double sqrt2 = std::sqrt(2.0);

@@ -76,8 +76,12 @@ void claim_directory(const SweepSpec& spec, const std::string& dir, const SweepO
   if (fs::exists(spec_file)) {
     if (read_text(spec_file) != spec.canonical())
       throw UserError(fmt::format("'{}' holds another sweep (its spec.toml differs); use a new --out", dir));
-    if (fs::exists(shard_file) && nlohmann::json::parse(read_text(shard_file)) != shard)
-      throw UserError(fmt::format("'{}' holds another shard of this sweep ({})", dir, read_text(shard_file)));
+    if (fs::exists(shard_file)) {
+      const auto found = nlohmann::json::parse(read_text(shard_file), nullptr, false);
+      if (found != shard)
+        throw UserError(fmt::format("'{}' holds another shard of this sweep ({}), not {}/{}", dir,
+                                    found.is_discarded() ? "unreadable shard.json" : found.dump(), o.shard_i, o.shard_n));
+    }
   }
   write_file_atomic(spec_file, spec.canonical());
   write_file_atomic(shard_file, shard.dump(2) + "\n");
