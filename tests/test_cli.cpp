@@ -56,7 +56,7 @@ TEST_CASE("simulate follows a force file", "[cli][simulate]") {
 }
 
 TEST_CASE("simulate rejects bad input with one line and exit code 2", "[cli][simulate][errors]") {
-  for (const std::string& args : {"simulate --links 1 --state 0,0,0", "simulate --state=0,abc,0,0",
+  for (const char* args : {"simulate --links 1 --state 0,0,0", "simulate --state=0,abc,0,0",
                                   "simulate --force-csv /nonexistent/forces.csv", "simulate --links 0",
                                   "simulate --steps nope", "simulate --force nan"}) {
     const auto r = run(args);
@@ -68,8 +68,9 @@ TEST_CASE("simulate rejects bad input with one line and exit code 2", "[cli][sim
 }
 
 TEST_CASE("every command has --help", "[cli]") {
-  for (const std::string& cmd : {"", "simulate", "train", "eval", "bench", "bench env"}) {
-    const auto r = run(cmd + " --help");
+  for (const char* cmd : {"", "simulate", "train", "eval", "zone", "lqr", "sweep", "sweep merge", "bench",
+                          "bench env", "bench ppo"}) {
+    const auto r = run(std::string(cmd) + " --help");
     INFO(cmd);
     CHECK(r.code == 0);
     CHECK(r.out.find("Usage") != std::string::npos);

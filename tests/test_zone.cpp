@@ -135,7 +135,7 @@ TEST_CASE("zone input errors are one-line UserErrors", "[zone][errors]") {
 TEST_CASE("nlinkrl zone rejects bad input with one line and exit code 2", "[zone][errors][cli]") {
   const std::string policy = std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt";
   const std::string out = "/tmp/nlinkrl-test-zone-" + std::to_string(::getpid());
-  for (const std::string& args :
+  for (const char* args :
        {"--axes phi1,bogus", "--axes phi1", "--range phi1=0.4:-0.4", "--range phi1=0.1:0.1", "--range nope=0:1",
         "--grid 0x3", "--grid 4y4"}) {
     const std::string cmd = std::string(NLINKRL_BINARY) + " zone " + policy + " " + args + " --out " + out +
