@@ -121,6 +121,32 @@ void require(bool ok, const std::string& message) {
   if (!ok) throw UserError(message);
 }
 
+TrainConfig from_table(const toml::table& table, const std::string& path, int links_override) {
+  // The number of links selects the task defaults before the file's own values apply.
+  int links = 1;
+  if (const auto* n = table.at_path("model.links").node()) links = integer<int>(*n, where(path, "model", "links"));
+  if (links_override > 0) links = links_override;
+  if (links < 1) throw UserError(fmt::format("{}: [model] links must be >= 1", path));
+  TrainConfig c = TrainConfig::defaults(links);
+  const auto all = fields(c);
+  for (const auto& [section, node] : table) {
+    const auto* sub = node.as_table();
+    if (sub == nullptr)
+      throw UserError(fmt::format("{}: '{}' is not a section (expected [model], [task], [ppo], "
+                                  "[eval], [curriculum] or [run])", path, section.str()));
+    for (const auto& [key, value] : *sub) {
+      const Field* match = nullptr;
+      for (const auto& f : all)
+        if (section.str() == f.section && key.str() == f.key) match = &f;
+      if (match == nullptr)
+        throw UserError(fmt::format("{}: unknown key [{}] {}", path, section.str(), key.str()));
+      assign(*match, value, path);
+    }
+  }
+  c.model.links = links;
+  c.validate();
+  return c;
+}
 }  // namespace
 
 TrainConfig TrainConfig::defaults(int links) {
@@ -129,10 +155,6 @@ TrainConfig TrainConfig::defaults(int links) {
   c.task = PendulumModel::default_task(links);
   return c;
 }
-
-namespace {
-TrainConfig from_table(const toml::table& table, const std::string& path, int links_override);
-}  // namespace
 
 TrainConfig TrainConfig::from_toml_file(const std::string& path, int links_override) {
   toml::table table;
@@ -164,34 +186,6 @@ std::vector<std::string> TrainConfig::keys() {
   return out;
 }
 
-namespace {
-TrainConfig from_table(const toml::table& table, const std::string& path, int links_override) {
-  // The number of links selects the task defaults before the file's own values apply.
-  int links = 1;
-  if (const auto* n = table.at_path("model.links").node()) links = integer<int>(*n, where(path, "model", "links"));
-  if (links_override > 0) links = links_override;
-  if (links < 1) throw UserError(fmt::format("{}: [model] links must be >= 1", path));
-  TrainConfig c = TrainConfig::defaults(links);
-  const auto all = fields(c);
-  for (const auto& [section, node] : table) {
-    const auto* sub = node.as_table();
-    if (sub == nullptr)
-      throw UserError(fmt::format("{}: '{}' is not a section (expected [model], [task], [ppo], "
-                                  "[eval], [curriculum] or [run])", path, section.str()));
-    for (const auto& [key, value] : *sub) {
-      const Field* match = nullptr;
-      for (const auto& f : all)
-        if (section.str() == f.section && key.str() == f.key) match = &f;
-      if (match == nullptr)
-        throw UserError(fmt::format("{}: unknown key [{}] {}", path, section.str(), key.str()));
-      assign(*match, value, path);
-    }
-  }
-  c.model.links = links;
-  c.validate();
-  return c;
-}
-}  // namespace
 
 void TrainConfig::validate() const {
   PendulumModel check(model, task);  // model and task ranges

@@ -6,13 +6,13 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 
 #include <fmt/format.h>
 
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/read_file.hpp"
 
 namespace nlinkrl {
 namespace {
@@ -26,14 +26,6 @@ std::vector<std::string> split(const std::string& line) {
   return out;
 }
 
-std::string read_all(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw UserError(fmt::format("cannot read '{}'", path));
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 }  // namespace
 
 std::string join_csv(const std::vector<std::string>& fields) {
@@ -44,7 +36,7 @@ std::string join_csv(const std::vector<std::string>& fields) {
 }
 
 std::vector<ResultRow> read_results(const std::string& path, std::string& header, int* torn) {
-  const std::string text = read_all(path);
+  const std::string text = read_file(path);
   std::vector<ResultRow> rows;
   int bad = 0;
   std::size_t begin = 0;

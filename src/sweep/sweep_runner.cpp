@@ -4,11 +4,9 @@
 #include <atomic>
 #include <chrono>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <mutex>
 #include <set>
-#include <sstream>
 #include <thread>
 
 #include <fmt/format.h>
@@ -18,6 +16,7 @@
 #include "nlinkrl/sweep/results_file.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/read_file.hpp"
 
 namespace nlinkrl {
 namespace fs = std::filesystem;
@@ -30,14 +29,6 @@ bool seed_is_axis(const SweepSpec& spec) {
   for (const auto& a : spec.axes())
     if (a.key == "run.seed") return true;
   return false;
-}
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw UserError(fmt::format("cannot read '{}'", path));
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 std::string duration(double s) {
@@ -74,10 +65,10 @@ void claim_directory(const SweepSpec& spec, const std::string& dir, const SweepO
   const std::string spec_file = dir + "/spec.toml", shard_file = dir + "/shard.json";
   const nlohmann::json shard = {{"shard", o.shard_i}, {"of", o.shard_n}, {"cells_total", spec.size()}};
   if (fs::exists(spec_file)) {
-    if (read_text(spec_file) != spec.canonical())
+    if (read_file(spec_file) != spec.canonical())
       throw UserError(fmt::format("'{}' holds another sweep (its spec.toml differs); use a new --out", dir));
     if (fs::exists(shard_file)) {
-      const auto found = nlohmann::json::parse(read_text(shard_file), nullptr, false);
+      const auto found = nlohmann::json::parse(read_file(shard_file), nullptr, false);
       if (found != shard)
         throw UserError(fmt::format("'{}' holds another shard of this sweep ({}), not {}/{}", dir,
                                     found.is_discarded() ? "unreadable shard.json" : found.dump(), o.shard_i, o.shard_n));
@@ -179,7 +170,7 @@ MergeReport merge_sweeps(const std::vector<std::string>& dirs, const std::string
   for (const auto& d : dirs) {
     const std::string file = d + "/spec.toml";
     if (!fs::exists(file)) throw UserError(fmt::format("'{}' is not a sweep directory (no spec.toml)", d));
-    const std::string text = read_text(file);
+    const std::string text = read_file(file);
     if (spec_text.empty()) spec_text = text;
     else if (text != spec_text) throw UserError(fmt::format("'{}' holds another sweep than '{}'", d, dirs[0]));
   }

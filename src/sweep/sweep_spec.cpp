@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
@@ -14,6 +13,7 @@
 #include "nlinkrl/curriculum/curriculum_policy.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/parse.hpp"
+#include "nlinkrl/util/read_file.hpp"
 
 namespace nlinkrl {
 namespace {
@@ -194,11 +194,7 @@ void set_value(toml::table& root, const std::string& key, const SweepValue& v) {
 }  // namespace
 
 SweepSpec SweepSpec::from_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw UserError(fmt::format("cannot read sweep spec '{}'", path));
-  std::stringstream text;
-  text << in.rdbuf();
-  return from_string(text.str(), path);
+  return from_string(read_file(path), path);
 }
 
 SweepSpec SweepSpec::from_string(const std::string& text, const std::string& origin) {
