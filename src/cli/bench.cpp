@@ -89,7 +89,10 @@ int run_bench(const std::string& part, const BenchOptions& o) {
   if (part == "ppo") register_ppo_benchmarks();
   std::vector<std::string> args{"nlinkrl-bench", fmt::format("--benchmark_repetitions={}", o.repetitions),
                                 fmt::format("--benchmark_min_time={}", o.min_time),
-                                fmt::format("--benchmark_filter={}", o.filter)};
+                                fmt::format("--benchmark_filter={}", o.filter),
+                                // Repetitions of all benchmarks in random order, so a slow spell
+                                // of this shared machine spreads over all of them (ratios hold).
+                                "--benchmark_enable_random_interleaving=true"};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   int argc = static_cast<int>(argv.size());

@@ -177,15 +177,19 @@ void ChainDynamics::derivative_impl(const double* state, const double* force,
     for (int k = 0; k < K; ++k) dq[k] = v[k];
   }
 
-  // Pass 2: the accelerations; the unassisted system skips the joint torques entirely.
-  if (springs != nullptr || friction)
-    accelerations<NT, true>(state, force, springs, deriv);
-  else
-    accelerations<NT, false>(state, force, nullptr, deriv);
+  // Pass 2: the accelerations, with only the joint torques that exist (each variant inlined,
+  // so a curriculum costs its few multiplications and no call or friction loads).
+  if (springs != nullptr) {
+    if (friction) accelerations<NT, true, true>(state, force, springs, deriv);
+    else accelerations<NT, true, false>(state, force, springs, deriv);
+  } else {
+    if (friction) accelerations<NT, false, true>(state, force, nullptr, deriv);
+    else accelerations<NT, false, false>(state, force, nullptr, deriv);
+  }
 }
 
-template <int NT, bool kTorques>
-void ChainDynamics::accelerations(const double* state, const double* force,
+template <int NT, bool kSprings, bool kFriction>
+__attribute__((always_inline)) inline void ChainDynamics::accelerations(const double* state, const double* force,
                                   const SpringDampers* springs, double* deriv) {
   // Fixed N: blocks of kLanes copies, one per vector lane. Any other N: one copy at a time.
   using V = std::conditional_t<(NT > 0), Lanes, double>;
@@ -210,17 +214,16 @@ void ChainDynamics::accelerations(const double* state, const double* force,
     g_a[p] = splat<V>(model_.gravity() * model_.a()[p]);
     for (int l = 0; l < N; ++l) b_v[p][l] = splat<V>(model_.b()[p * N + l]);
   }
+  constexpr bool kTorques = kSprings || kFriction;
   double k_sd[kMax] = {}, d_sd[kMax] = {}, fr[kMaxN] = {};
-  if (kTorques) {
-    if (springs != nullptr) {
-      for (int j = 0; j <= N; ++j) {
-        if (!springs->stiffness.empty()) k_sd[j] = springs->stiffness[j];
-        if (!springs->damping.empty()) d_sd[j] = springs->damping[j];
-      }
+  if constexpr (kSprings) {
+    for (int j = 0; j <= N; ++j) {
+      if (!springs->stiffness.empty()) k_sd[j] = springs->stiffness[j];
+      if (!springs->damping.empty()) d_sd[j] = springs->damping[j];
     }
-    if (model_.options().friction > 0)
-      for (int j = 0; j < N; ++j) fr[j] = model_.friction_torque()[j];
   }
+  if constexpr (kFriction)
+    for (int j = 0; j < N; ++j) fr[j] = model_.friction_torque()[j];
 
   for (int k0 = 0; k0 < K; k0 += W) {
     const int lanes = std::min(W, K - k0);
@@ -238,14 +241,20 @@ void ChainDynamics::accelerations(const double* state, const double* force,
     V r[kMax];
     r[0] = load<V>(force + k0, lanes);
     for (int p = 0; p < N; ++p) r[p + 1] = g_a[p] * s[p];
-    if (kTorques) {
-      // Joint torques on the relative angles, tau[N] = 0 closes the chain.
+    if constexpr (kTorques) {
+      // Joint torques on the relative angles, tau[N] = 0 closes the chain. (The same
+      // expression order as with both kinds present: dropping a "- 0" term changes no bit.)
       V tau[kMax];
-      for (int j = 0; j < N; ++j)
-        tau[j] = -k_sd[j + 1] * in(1 + j) - d_sd[j + 1] * in(N + 2 + j) -
-                 fr[j] * load<V>(th + j * P + k0, W);
+      for (int j = 0; j < N; ++j) {
+        tau[j] = V{};
+        if constexpr (kSprings) tau[j] = -k_sd[j + 1] * in(1 + j) - d_sd[j + 1] * in(N + 2 + j);
+        if constexpr (kFriction) {
+          const V friction_j = fr[j] * load<V>(th + j * P + k0, W);
+          tau[j] = kSprings ? tau[j] - friction_j : -friction_j;
+        }
+      }
       tau[N] = V{};
-      r[0] = r[0] - k_sd[0] * in(0) - d_sd[0] * in(N + 1);
+      if constexpr (kSprings) r[0] = r[0] - k_sd[0] * in(0) - d_sd[0] * in(N + 1);
       for (int p = 0; p < N; ++p) r[p + 1] = tau[p] - tau[p + 1] + r[p + 1];
     }
 

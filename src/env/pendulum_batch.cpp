@@ -1,6 +1,7 @@
 #include "nlinkrl/env/pendulum_batch.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include <fmt/format.h>
 
@@ -25,20 +26,26 @@ PendulumBatch::PendulumBatch(const PendulumModel& model, int copies, std::uint64
 }
 
 void PendulumBatch::set_spring_dampers(const SpringDampers& sd) {
+  // Called before every training step: validate and copy in place, no allocation, no fmt
+  // unless something is wrong; the old coefficients stay when it throws.
   const size_t parts = static_cast<size_t>(model_.links()) + 1;
+  bool any = false;
   auto check = [&](const std::vector<double>& v, const char* what) {
     if (!v.empty() && v.size() != parts)
       throw UserError(fmt::format("{} needs {} values (cart + {} joints), got {}", what, parts,
                                   model_.links(), v.size()));
-    for (double x : v)
-      if (!std::isfinite(x) || x < 0)
+    for (double x : v) {
+      if (!(x >= 0 && x <= std::numeric_limits<double>::max()))  // also NaN and +inf
         throw UserError(fmt::format("{} must be finite and >= 0, got {}", what, x));
+      any |= x != 0;
+    }
   };
   check(sd.stiffness, "spring stiffness");
   check(sd.damping, "damper coefficient");
-  springs_ = sd;
+  springs_.stiffness.assign(sd.stiffness.begin(), sd.stiffness.end());
+  springs_.damping.assign(sd.damping.begin(), sd.damping.end());
   // All-zero coefficients take the exact unassisted path (bit-identical to no curriculum).
-  has_springs_ = !sd.empty() && !sd.all_zero();
+  has_springs_ = any;
 }
 
 void PendulumBatch::integrate(const double* forces) {

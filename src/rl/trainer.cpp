@@ -193,6 +193,7 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
   std::vector<float> log_probs(K);
   std::vector<double> forces(K);
   SpringDampers springs;
+  bool springs_off = false;  // the curriculum has finished and handed over its zeros
   RolloutScore score;  // the adaptive curriculum's input: early terminations count as 0
   const double wall_before = st.wall_s;
   double rollout_s = 0, update_s = 0, eval_s = 0;  // where this session's time went
@@ -209,9 +210,12 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
     buffer.clear();
     score.clear();
     for (int t = 0; t < n_steps; ++t) {
-      if (curriculum) {
+      // Once finished the coefficients stay exactly zero: hand them over once, then the
+      // batch runs the unassisted system with no per-step curriculum cost at all.
+      if (curriculum && !springs_off) {
         curriculum->coefficients(st.timesteps, springs);
         envs.set_spring_dampers(springs);
+        springs_off = curriculum->finished(st.timesteps);
       }
       // Observation = state; one actor and one critic call for the whole batch.
       obs = envs.states().transpose().cast<float>();

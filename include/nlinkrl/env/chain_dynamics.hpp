@@ -49,7 +49,8 @@ class ChainDynamics {
   template <int NT>
   void derivative_impl(const double* state, const double* force, const SpringDampers* springs,
                        double* deriv);
-  template <int NT, bool kTorques>
+  // kSprings / kFriction: which joint torques exist (none: the unassisted, frictionless chain).
+  template <int NT, bool kSprings, bool kFriction>
   void accelerations(const double* state, const double* force, const SpringDampers* springs,
                      double* deriv);
 
