@@ -297,7 +297,10 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
         st.rollouts, st.timesteps, mean_reward, losses.loss, losses.policy_loss, losses.value_loss,
         losses.entropy, losses.approx_kl, losses.clip_fraction, std::exp(policy.log_std()), level,
         curriculum ? score.value() : 0.0,
-        evaluated ? last_eval.tests : 0, evaluated ? last_eval.passed : 0,
+        // An evaluation stopped at its first failed test leaves eval_passed empty: it is not
+        // known how many would have passed (eval_pass says 0).
+        evaluated ? last_eval.tests : 0,
+        evaluated ? (last_eval.stopped_early ? std::string() : std::to_string(last_eval.passed)) : "0",
         evaluated ? (last_eval.pass ? "1" : "0") : "", wall, rate));
     save_progress();
     if (!options.quiet) {
@@ -332,7 +335,8 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
       {"success", st.success},
       {"timesteps", st.timesteps},
       {"wall_s", wall_total},
-      {"eval_passed", last_eval.passed},
+      {"eval_passed", last_eval.passed},  // 0 if the last evaluation stopped early
+      {"eval_stopped_early", last_eval.stopped_early},
       {"eval_tests", model.task().n_test},
       {"evaluations", st.evaluations},
       {"seed", config.seed},
