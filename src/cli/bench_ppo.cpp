@@ -21,8 +21,9 @@ PendulumModel model_of(int links) {
   return PendulumModel(o);
 }
 
-// One rollout step as the trainer does it: observe, actor + critic, sample, step, reset.
-void bench_rollout(benchmark::State& st, int links) {
+// One rollout step as the trainer does it: observe, actor + critic, sample, step, reset;
+// with_curriculum: the coefficients updated before the step (a schedule that never ends).
+void bench_rollout(benchmark::State& st, int links, bool with_curriculum = false) {
   const PendulumModel model = model_of(links);
   PendulumBatch envs(model, 1, 1);
   envs.reset_all();
@@ -31,7 +32,14 @@ void bench_rollout(benchmark::State& st, int links) {
   std::normal_distribution<float> n(0.0f, 1.0f);
   Eigen::MatrixXf obs, out;
   Eigen::VectorXf value;
+  const Curriculum cl(Schedule::from_values(std::vector<double>(links + 1, 1.0), 1000000000L, links));
+  SpringDampers sd;
+  long t = 0;
   for (auto _ : st) {
+    if (with_curriculum) {
+      cl.coefficients(t++, sd);
+      envs.set_spring_dampers(sd);
+    }
     obs = envs.states().transpose().cast<float>();
     policy.actor_forward(obs, out);
     policy.critic_forward(obs, value);
@@ -125,8 +133,14 @@ void register_ppo_benchmarks() {
   for (int links : {1, 3})
     for (bool cl : {false, true})
       register_bench(fmt::format("curriculum/env_step/links:{}/{}", links, cl ? "with" : "without"),
-                     {{"bench", "curriculum"}, {"links", links}, {"curriculum", cl}},
+                     {{"bench", "curriculum"}, {"step", "env"}, {"links", links}, {"curriculum", cl}},
                      [links, cl](benchmark::State& st) { bench_curriculum(st, links, cl); });
+  // The same cost against a whole rollout step (actor, critic, sampling, env), as in training.
+  for (int links : {1, 3})
+    for (bool cl : {false, true})
+      register_bench(fmt::format("curriculum/rollout_step/links:{}/{}", links, cl ? "with" : "without"),
+                     {{"bench", "curriculum"}, {"step", "rollout"}, {"links", links}, {"curriculum", cl}},
+                     [links, cl](benchmark::State& st) { bench_rollout(st, links, cl); });
 }
 
 }  // namespace nlinkrl::cli
