@@ -86,6 +86,11 @@ add_test(NAME python_torchscript_interop
   COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/check_torchscript.py ${NLINKRL_INTEROP_POLICY}
           --nlinkrl $<TARGET_FILE:nlinkrl>)
 
+# The PPO reference's own numpy cart-pendulum, derived independently, against `nlinkrl simulate`.
+add_test(NAME python_reference_env
+  COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/reference/ppo_reference.py
+          --check-env $<TARGET_FILE:nlinkrl>)
+
 # A real single-node Slurm (slurm-wlm + munge from tools/setup.sh) runs a 2-task array sweep.
 add_test(NAME slurm_array_sweep
   COMMAND ${CMAKE_SOURCE_DIR}/tools/slurm/test_local.sh $<TARGET_FILE:nlinkrl>)
