@@ -11,17 +11,14 @@
 #include "nlinkrl/io/checkpoint_manager.hpp"
 #include "nlinkrl/io/threads.hpp"
 #include "nlinkrl/rl/trainer.hpp"
+#include "temp_dir.hpp"
 
 using namespace nlinkrl;
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string fresh_dir(const std::string& name) {
-  const auto dir = fs::temp_directory_path() / ("nlinkrl-clresume-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  return dir.string();
-}
+std::string fresh_dir(const std::string& name) { return test::fresh_dir("clresume", name, false); }
 
 // progress.csv rows without the wall-clock columns; also the cl_level column alone.
 std::vector<std::string> rows_of(const std::string& dir, std::vector<double>* levels = nullptr) {

@@ -9,18 +9,14 @@
 #include "nlinkrl/io/policy_file.hpp"
 #include "nlinkrl/rl/actor_controller.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "temp_dir.hpp"
 
 using namespace nlinkrl;
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string temp_dir(const std::string& name) {
-  const auto dir = fs::temp_directory_path() / ("nlinkrl-test-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir.string();
-}
+std::string temp_dir(const std::string& name) { return test::fresh_dir("test", name, true); }
 
 std::string write_text(const std::string& path, const std::string& text) {
   std::ofstream(path, std::ios::binary) << text;

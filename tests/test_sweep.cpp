@@ -24,6 +24,7 @@
 #include "nlinkrl/sweep/sweep_runner.hpp"
 #include "nlinkrl/sweep/sweep_spec.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "temp_dir.hpp"
 
 extern char** environ;
 
@@ -32,12 +33,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string temp_dir(const std::string& name) {
-  const auto d = fs::temp_directory_path() / ("nlinkrl_sweep_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d.string();
-}
+std::string temp_dir(const std::string& name) { return test::fresh_dir("sweep", name, true); }
 
 std::string read(const std::string& path) {
   std::ifstream in(path);

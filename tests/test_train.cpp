@@ -11,17 +11,14 @@
 #include "nlinkrl/io/policy_file.hpp"
 #include "nlinkrl/io/threads.hpp"
 #include "nlinkrl/rl/trainer.hpp"
+#include "temp_dir.hpp"
 
 using namespace nlinkrl;
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string fresh_dir(const std::string& name) {
-  const auto dir = fs::temp_directory_path() / ("nlinkrl-train-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  return dir.string();
-}
+std::string fresh_dir(const std::string& name) { return test::fresh_dir("train", name, false); }
 
 // progress.csv without the wall-clock columns (wall_s, steps_per_s).
 std::vector<std::string> deterministic_rows(const std::string& dir) {
