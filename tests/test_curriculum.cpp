@@ -4,6 +4,7 @@
 #include <memory>
 
 #include <catch2/catch.hpp>
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "nlinkrl/curriculum/adaptive_curriculum.hpp"
@@ -170,6 +171,27 @@ TEST_CASE("schedule validation names the problem", "[curriculum]") {
                     Contains("zeta"));
   CHECK_THROWS_WITH(Curriculum(Schedule::from_values("1,0.8", 10), DecayFunction::exponential, 0),
                     Contains("decay factor"));
+}
+
+TEST_CASE("a tabulated curriculum gives the bits of one computed on the fly", "[curriculum]") {
+  // Stretching every decay step by 2^30 gives the same tau at t * 2^30, exactly, so the long
+  // schedule (too long to tabulate) computes at those t what the short one looked up.
+  const long stretch = 1L << 30;
+  for (DecayFunction fn : kAll) {
+    INFO(to_string(fn));
+    const Curriculum small(Schedule::parse("1,16,8,4@40;0.5,3,2,1@64", 3), fn, 0.005, 0.1);
+    const Curriculum large(Schedule::parse(fmt::format("1,16,8,4@{};0.5,3,2,1@{}", 40 * stretch,
+                                                       64 * stretch), 3), fn, 0.005, 0.1);
+    REQUIRE(small.tabulated());
+    REQUIRE_FALSE(large.tabulated());
+    for (long t = -3; t < 70; ++t) {
+      INFO("t = " << t);
+      const SpringDampers a = small.coefficients(t);
+      const SpringDampers b = large.coefficients(t * stretch);
+      CHECK(a.stiffness == b.stiffness);  // operator== on doubles: bit for bit (no NaN here)
+      CHECK(a.damping == b.damping);
+    }
+  }
 }
 
 TEST_CASE("coefficients(t, out) reuses out's storage", "[curriculum]") {

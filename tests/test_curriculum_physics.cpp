@@ -100,3 +100,55 @@ TEST_CASE("a joint spring above m g l_c from the curriculum holds one link uprig
   REQUIRE(cl.coefficients(600).stiffness[1] < mglc);
   CHECK(worst_angle(600) > 1.0);
 }
+
+TEST_CASE("apply() through the table steps exactly like coefficients() through the checks", "[curriculum]") {
+  // Two batches over a whole two-stage schedule and past its end: one fed by apply() (the
+  // table row, no per-value checks), one by coefficients() and the checked hand-over.
+  const PendulumModel model = model_of(2);
+  const Curriculum cl(Schedule::parse("1,16,4@30;0.5,3,1@60", 2));
+  REQUIRE(cl.tabulated());
+  PendulumBatch fast(model, 2, 5), checked(model, 2, 5), unassisted(model, 2, 5);
+  fast.reset_all();
+  checked.reset_all();
+  unassisted.reset_all();
+  SpringDampers scratch, sd;
+  bool same = true;
+  for (long t = 0; t < 80; ++t) {
+    cl.apply(t, fast, scratch);
+    cl.coefficients(t, sd);
+    checked.set_spring_dampers(sd);
+    same = same && fast.spring_dampers().stiffness == sd.stiffness &&
+           fast.spring_dampers().damping == sd.damping;
+    const double forces[2] = {3.0 * std::sin(0.2 * t), -2.0};
+    fast.step(forces);
+    checked.step(forces);
+    unassisted.step(forces);
+    same = same && bit_identical(fast, checked);
+    fast.reset_done();
+    checked.reset_done();
+    unassisted.reset_done();
+  }
+  CHECK(same);
+  CHECK_FALSE(bit_identical(fast, unassisted));  // the springs did act
+}
+
+TEST_CASE("a spring-damper table is checked once, when made", "[curriculum][validation]") {
+  using Catch::Contains;
+  CHECK_THROWS_WITH(SpringDamperTable(2, {1, 2, 3, 4, 5}), Contains("not a whole number of rows"));
+  CHECK_THROWS_WITH(SpringDamperTable(2, {1, 2, 3, 4, 1, -0.5, 0, 0}),
+                    Contains("row 1 stiffness 1 must be finite and >= 0"));
+  CHECK_THROWS_WITH(SpringDamperTable(2, {1, 2, 3, std::nan("")}),
+                    Contains("row 0 damping 1 must be finite and >= 0"));
+  CHECK_THROWS_WITH(SpringDamperTable(1, {1, HUGE_VAL}), Contains("must be finite"));
+  const SpringDamperTable table(2, {1, 2, 0.1, 0.2, 0, 0, 0, 0});
+  CHECK(table.rows() == 2);
+  CHECK(table.any(0));
+  CHECK_FALSE(table.any(1));
+  const PendulumModel m1 = model_of(1), m2 = model_of(2);  // a batch keeps a reference
+  PendulumBatch one_link(m1, 1), two_links(m2, 1);
+  one_link.set_spring_dampers(table, 0);
+  CHECK(one_link.spring_dampers().stiffness == std::vector<double>{1, 2});
+  CHECK(one_link.spring_dampers().damping == std::vector<double>{0.1, 0.2});
+  CHECK_THROWS_WITH(one_link.set_spring_dampers(table, 2), Contains("has no row 2"));
+  CHECK_THROWS_WITH(two_links.set_spring_dampers(table, 0), Contains("for 3 parts"));
+}

@@ -11,6 +11,7 @@
 #include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/rl/actor_controller.hpp"
 #include "nlinkrl/rl/ppo.hpp"
+#include "nlinkrl/util/error.hpp"
 
 namespace nlinkrl::cli {
 namespace {
@@ -21,8 +22,18 @@ PendulumModel model_of(int links) {
   return PendulumModel(o);
 }
 
+// The paper's Table 5 scheme of each system (exponential decay, f = 0.005), as training runs it.
+Curriculum paper_curriculum(int links) {
+  switch (links) {
+    case 1: return Curriculum(Schedule::from_values("1,0.8", 7000));
+    case 2: return Curriculum(Schedule::from_values("1,20,5", 15000));
+    case 3: return Curriculum(Schedule::from_values("1,16,8,4", 30000));
+  }
+  throw UserError(fmt::format("no paper curriculum for {} links", links));
+}
+
 // One rollout step as the trainer does it: observe, actor + critic, sample, step, reset;
-// with_curriculum: the coefficients updated before the step (a schedule that never ends).
+// with_curriculum: the paper's coefficients for this system updated before the step.
 void bench_rollout(benchmark::State& st, int links, bool with_curriculum = false) {
   const PendulumModel model = model_of(links);
   PendulumBatch envs(model, 1, 1);
@@ -32,13 +43,14 @@ void bench_rollout(benchmark::State& st, int links, bool with_curriculum = false
   std::normal_distribution<float> n(0.0f, 1.0f);
   Eigen::MatrixXf obs, out;
   Eigen::VectorXf value;
-  const Curriculum cl(Schedule::from_values(std::vector<double>(links + 1, 1.0), 1000000000L, links));
+  const Curriculum cl = paper_curriculum(links);
+  const long end = cl.schedule().end_step();
   SpringDampers sd;
   long t = 0;
   for (auto _ : st) {
     if (with_curriculum) {
-      cl.coefficients(t++, sd);
-      envs.set_spring_dampers(sd);
+      cl.apply(t, envs, sd);
+      if (++t == end) t = 0;  // stay inside the decay: the costly phase
     }
     obs = envs.states().transpose().cast<float>();
     policy.actor_forward(obs, out);
@@ -95,25 +107,54 @@ void bench_evaluation(benchmark::State& st, int links) {
                                                        benchmark::Counter::kIsRate);
 }
 
-// Environment step with the curriculum's coefficients updated before each step, as training does.
-void bench_curriculum(benchmark::State& st, int links, bool with_curriculum) {
+// Environment step: without springs; with the t = 0 springs held (what the spring terms of the
+// dynamics cost); with the coefficients updated before each step, as training does.
+enum class SpringMode { none, held, updated };
+
+const char* to_string(SpringMode m) {
+  return m == SpringMode::none ? "without" : m == SpringMode::held ? "held" : "with";
+}
+
+void bench_curriculum(benchmark::State& st, int links, SpringMode mode) {
   const PendulumModel model = model_of(links);
   PendulumBatch envs(model, 1, 1);
   envs.reset_all();
-  std::vector<double> c0(links + 1, 1.0);
-  const Curriculum cl(Schedule::from_values(c0, 1000000000L, links));
+  const Curriculum cl = paper_curriculum(links);
+  const long end = cl.schedule().end_step();
   SpringDampers sd;
   long t = 0;
+  if (mode == SpringMode::held) {
+    cl.coefficients(0, sd);
+    envs.set_spring_dampers(sd);
+  }
   for (auto _ : st) {
-    if (with_curriculum) {
-      cl.coefficients(t++, sd);
-      envs.set_spring_dampers(sd);
+    if (mode == SpringMode::updated) {
+      cl.apply(t, envs, sd);
+      if (++t == end) t = 0;
     }
     const double f = 0.5;
     envs.step(&f);
     envs.reset_done();
   }
   st.counters["steps_per_s"] = benchmark::Counter(static_cast<double>(st.iterations()), benchmark::Counter::kIsRate);
+}
+
+// The per-step update alone (no step): its share of a step, apart from what the springs change
+// in the trajectory (how often copies terminate and reset).
+void bench_curriculum_update(benchmark::State& st, int links) {
+  const PendulumModel model = model_of(links);
+  PendulumBatch envs(model, 1, 1);
+  const Curriculum cl = paper_curriculum(links);
+  const long end = cl.schedule().end_step();
+  SpringDampers sd;
+  long t = 0;
+  for (auto _ : st) {
+    cl.apply(t, envs, sd);
+    benchmark::DoNotOptimize(envs.spring_dampers().stiffness.data());
+    if (++t == end) t = 0;
+  }
+  st.counters["ns_per_update"] = benchmark::Counter(static_cast<double>(st.iterations()) * 1e-9,
+                                                    benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
 }  // namespace
@@ -131,10 +172,15 @@ void register_ppo_benchmarks() {
     register_bench(fmt::format("ppo/evaluation/links:{}", links), {{"bench", "evaluation"}, {"links", links}},
                    [links](benchmark::State& st) { bench_evaluation(st, links); });
   for (int links : {1, 3})
-    for (bool cl : {false, true})
-      register_bench(fmt::format("curriculum/env_step/links:{}/{}", links, cl ? "with" : "without"),
-                     {{"bench", "curriculum"}, {"step", "env"}, {"links", links}, {"curriculum", cl}},
-                     [links, cl](benchmark::State& st) { bench_curriculum(st, links, cl); });
+    for (SpringMode mode : {SpringMode::none, SpringMode::held, SpringMode::updated})
+      register_bench(fmt::format("curriculum/env_step/links:{}/{}", links, to_string(mode)),
+                     {{"bench", "curriculum"}, {"step", "env"}, {"links", links},
+                      {"curriculum", mode == SpringMode::updated}, {"springs", mode != SpringMode::none}},
+                     [links, mode](benchmark::State& st) { bench_curriculum(st, links, mode); });
+  for (int links : {1, 3})
+    register_bench(fmt::format("curriculum/update/links:{}", links),
+                   {{"bench", "curriculum"}, {"step", "update"}, {"links", links}, {"curriculum", true}},
+                   [links](benchmark::State& st) { bench_curriculum_update(st, links); });
   // The same cost against a whole rollout step (actor, critic, sampling, env), as in training.
   for (int links : {1, 3})
     for (bool cl : {false, true})

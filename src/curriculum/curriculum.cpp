@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "nlinkrl/env/pendulum_batch.hpp"
 #include "nlinkrl/util/error.hpp"
 
 namespace nlinkrl {
@@ -19,6 +20,16 @@ Curriculum::Curriculum(Schedule schedule, DecayFunction function, double factor,
     : schedule_(std::move(schedule)), function_(function), factor_(factor), zeta_(zeta) {
   check_decay_factor(factor);
   check_damping_ratio(zeta);
+  const size_t P = static_cast<size_t>(schedule_.parts());
+  const long rows = std::max(schedule_.end_step(), 0L);
+  if (static_cast<size_t>(rows) <= kMaxTableValues / (2 * P)) {
+    std::vector<double> values(static_cast<size_t>(rows) * 2 * P);
+    for (long t = 0; t < rows; ++t) {
+      double* row = values.data() + static_cast<size_t>(t) * 2 * P;
+      compute(t, row, row + P);
+    }
+    table_ = SpringDamperTable(schedule_.parts(), std::move(values));
+  }
 }
 
 double Curriculum::weight(long t, size_t& stage) const {
@@ -49,12 +60,30 @@ void Curriculum::control_values(long t, double* out) const {
   }
 }
 
+void Curriculum::compute(long t, double* k, double* d) const {
+  control_values(t, k);
+  for (int j = 0; j < schedule_.parts(); ++j) d[j] = zeta_ * k[j];
+}
+
 void Curriculum::coefficients(long t, SpringDampers& out) const {
   const size_t P = static_cast<size_t>(schedule_.parts());
   out.stiffness.resize(P);  // no allocation once out has held P values
   out.damping.resize(P);
-  control_values(t, out.stiffness.data());
-  for (size_t j = 0; j < P; ++j) out.damping[j] = zeta_ * out.stiffness[j];
+  if (t >= 0 && t < table_.rows()) {
+    const double* k = table_.stiffness(t);
+    const double* d = table_.damping(t);
+    for (size_t j = 0; j < P; ++j) {  // a loop, not memmove: P is a handful
+      out.stiffness[j] = k[j];
+      out.damping[j] = d[j];
+    }
+  } else {
+    compute(t, out.stiffness.data(), out.damping.data());
+  }
+}
+
+void Curriculum::apply(long t, PendulumBatch& envs, SpringDampers& scratch) const {
+  if (t >= 0 && t < table_.rows()) envs.set_spring_dampers(table_, t);
+  else CurriculumPolicy::apply(t, envs, scratch);
 }
 
 double Curriculum::level(long t) const {

@@ -5,9 +5,15 @@
 
 #include "nlinkrl/curriculum/adaptive_curriculum.hpp"
 #include "nlinkrl/curriculum/curriculum.hpp"
+#include "nlinkrl/env/pendulum_batch.hpp"
 #include "nlinkrl/util/error.hpp"
 
 namespace nlinkrl {
+
+void CurriculumPolicy::apply(long t, PendulumBatch& envs, SpringDampers& scratch) const {
+  coefficients(t, scratch);
+  envs.set_spring_dampers(scratch);
+}
 
 std::unique_ptr<CurriculumPolicy> make_curriculum(const nlohmann::json& j) {
   const auto type = j.is_object() ? j.find("type") : j.end();

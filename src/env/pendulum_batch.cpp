@@ -25,27 +25,67 @@ PendulumBatch::PendulumBatch(const PendulumModel& model, int copies, std::uint64
   episode_steps_.assign(k_, 0);
 }
 
+namespace {
+
+// True when v is empty or holds `parts` values, each finite and >= 0 (NaN fails both tests).
+// Branch-free over the values: this runs before every training step.
+bool valid_coefficients(const std::vector<double>& v, size_t parts) {
+  if (!v.empty() && v.size() != parts) return false;
+  bool ok = true;
+  for (double x : v) ok &= (x >= 0.0) & (x <= std::numeric_limits<double>::max());
+  return ok;
+}
+
+// The one-line error for coefficients valid_coefficients() rejected.
+[[noreturn]] void throw_bad_coefficients(const std::vector<double>& v, size_t parts, const char* what) {
+  if (v.size() != parts)
+    throw UserError(fmt::format("{} needs {} values (cart + {} joints), got {}", what, parts,
+                                parts - 1, v.size()));
+  for (double x : v)
+    if (!(x >= 0 && x <= std::numeric_limits<double>::max()))
+      throw UserError(fmt::format("{} must be finite and >= 0, got {}", what, x));
+  throw UserError(fmt::format("{} rejected", what));  // not reached
+}
+
+}  // namespace
+
 void PendulumBatch::set_spring_dampers(const SpringDampers& sd) {
-  // Called before every training step: validate and copy in place, no allocation, no fmt
-  // unless something is wrong; the old coefficients stay when it throws.
+  // Called before every training step: validate, then copy in place; no allocation and no
+  // fmt unless something is wrong, and the old coefficients stay when it throws.
   const size_t parts = static_cast<size_t>(model_.links()) + 1;
+  if (!valid_coefficients(sd.stiffness, parts))
+    throw_bad_coefficients(sd.stiffness, parts, "spring stiffness");
+  if (!valid_coefficients(sd.damping, parts))
+    throw_bad_coefficients(sd.damping, parts, "damper coefficient");
   bool any = false;
-  auto check = [&](const std::vector<double>& v, const char* what) {
-    if (!v.empty() && v.size() != parts)
-      throw UserError(fmt::format("{} needs {} values (cart + {} joints), got {}", what, parts,
-                                  model_.links(), v.size()));
-    for (double x : v) {
-      if (!(x >= 0 && x <= std::numeric_limits<double>::max()))  // also NaN and +inf
-        throw UserError(fmt::format("{} must be finite and >= 0, got {}", what, x));
-      any |= x != 0;
+  // Element by element: for a handful of values a loop beats assign()'s call to memmove.
+  auto copy = [&any](const std::vector<double>& from, std::vector<double>& to) {
+    to.resize(from.size());
+    for (size_t j = 0; j < from.size(); ++j) {
+      to[j] = from[j];
+      any |= from[j] != 0.0;
     }
   };
-  check(sd.stiffness, "spring stiffness");
-  check(sd.damping, "damper coefficient");
-  springs_.stiffness.assign(sd.stiffness.begin(), sd.stiffness.end());
-  springs_.damping.assign(sd.damping.begin(), sd.damping.end());
+  copy(sd.stiffness, springs_.stiffness);
+  copy(sd.damping, springs_.damping);
   // All-zero coefficients take the exact unassisted path (bit-identical to no curriculum).
   has_springs_ = any;
+}
+
+void PendulumBatch::set_spring_dampers(const SpringDamperTable& table, long row) {
+  const int parts = model_.links() + 1;
+  if (table.parts() != parts || row < 0 || row >= table.rows())
+    throw UserError(fmt::format("spring-damper table of {} parts and {} rows has no row {} for "
+                                "{} parts", table.parts(), table.rows(), row, parts));
+  const double* k = table.stiffness(row);
+  const double* d = table.damping(row);
+  springs_.stiffness.resize(static_cast<size_t>(parts));
+  springs_.damping.resize(static_cast<size_t>(parts));
+  for (int j = 0; j < parts; ++j) {
+    springs_.stiffness[j] = k[j];
+    springs_.damping[j] = d[j];
+  }
+  has_springs_ = table.any(row);
 }
 
 void PendulumBatch::integrate(const double* forces) {

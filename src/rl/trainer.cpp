@@ -213,8 +213,7 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
       // Once finished the coefficients stay exactly zero: hand them over once, then the
       // batch runs the unassisted system with no per-step curriculum cost at all.
       if (curriculum && !springs_off) {
-        curriculum->coefficients(st.timesteps, springs);
-        envs.set_spring_dampers(springs);
+        curriculum->apply(st.timesteps, envs, springs);
         springs_off = curriculum->finished(st.timesteps);
       }
       // Observation = state; one actor and one critic call for the whole batch.

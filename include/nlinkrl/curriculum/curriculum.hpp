@@ -8,13 +8,26 @@
 //
 // Resume: the coefficients are a pure function of t, so the trainer's timestep counter is
 // the whole state; to_json() only records the configuration, from_json() checks it.
+//
+// Speed: coefficients() runs before every training step, and f^tau alone (glibc pow) costs
+// about a fifth of a 1-link step. Being a pure function of the integer t, the coefficients of
+// every t < end_step() are computed once, by the same code, into a checked table (when it
+// fits in kMaxTableValues doubles): apply() then hands the batch a row with no per-value
+// checks, and the results stay bit-identical.
 #pragma once
+
+#include <cstddef>
+#include <vector>
 
 #include "nlinkrl/curriculum/curriculum_policy.hpp"
 #include "nlinkrl/curriculum/decay.hpp"
 #include "nlinkrl/curriculum/schedule.hpp"
+#include "nlinkrl/env/spring_damper_table.hpp"
 
 namespace nlinkrl {
+
+// Largest coefficient table (2 (N+1) doubles per timestep) a Curriculum precomputes: 32 MiB.
+constexpr size_t kMaxTableValues = size_t{1} << 22;
 
 // zeta [s]: damping per unit stiffness, d_j = zeta * k_j (DESIGN default).
 constexpr double kDefaultDampingRatio = 0.1;
@@ -38,10 +51,13 @@ class Curriculum : public CurriculumPolicy {
   int links() const override { return schedule_.links(); }
   using CurriculumPolicy::coefficients;
   void coefficients(long t, SpringDampers& out) const override;
+  void apply(long t, PendulumBatch& envs, SpringDampers& scratch) const override;
   // max_j c_j(t) / max over the schedule of c: 1 at t = 0 for a single stage (then equal to
   // the decay weight g), 0 when finished (and always 0 for an all-zero schedule).
   double level(long t) const override;
   bool finished(long t) const override { return t >= schedule_.end_step(); }
+  // True when coefficients() reads a precomputed table (schedules up to kMaxTableValues).
+  bool tabulated() const { return !table_.empty(); }
   void on_rollout(double) override {}  // fixed schedule: progress is t alone
 
   nlohmann::json to_json() const override;
@@ -53,10 +69,13 @@ class Curriculum : public CurriculumPolicy {
  private:
   // Weight g of stage i at t, or -1 once finished.
   double weight(long t, size_t& stage) const;
+  // The coefficients computed from the schedule: stiffness to k[0..N], damping to d[0..N].
+  void compute(long t, double* k, double* d) const;
 
   Schedule schedule_;
   DecayFunction function_;
   double factor_, zeta_;
+  SpringDamperTable table_;  // row t: the coefficients at t; empty when not tabulated
 };
 
 }  // namespace nlinkrl

@@ -1,7 +1,7 @@
 // The one interface the trainer holds: a fixed schedule (Curriculum) or the adaptive rule
 // (AdaptiveCurriculum) turn training progress into spring-damper coefficients.
 //
-// Per env step:   policy.coefficients(t, sd); batch.set_spring_dampers(sd);
+// Per env step:   policy.apply(t, batch, scratch);   (= coefficients(t) into the batch)
 //                 batch.step(f); score.add(batch); batch.reset_done();   (rollout_score.hpp)
 // Per rollout:    policy.on_rollout(score.value()); score.clear(); log policy.level(t);
 // Resume:         save policy.to_json(); later make_curriculum(json) or policy.from_json(json).
@@ -18,6 +18,8 @@
 
 namespace nlinkrl {
 
+class PendulumBatch;
+
 class CurriculumPolicy {
  public:
   virtual ~CurriculumPolicy() = default;
@@ -31,6 +33,9 @@ class CurriculumPolicy {
     coefficients(t, out);
     return out;
   }
+  // Hands coefficients(t) to the batch before a step. scratch: caller-owned storage reused
+  // across calls; a Curriculum with a precomputed table never touches it.
+  virtual void apply(long t, PendulumBatch& envs, SpringDampers& scratch) const;
   // Assistance left, 1 = full initial help, 0 = none (for progress logs).
   virtual double level(long t) const = 0;
   // No assistance any more, now and for every later t (coefficients exactly zero).

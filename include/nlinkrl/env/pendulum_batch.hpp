@@ -11,6 +11,7 @@
 
 #include "nlinkrl/env/chain_dynamics.hpp"
 #include "nlinkrl/env/pendulum_model.hpp"
+#include "nlinkrl/env/spring_damper_table.hpp"
 #include "nlinkrl/env/spring_dampers.hpp"
 
 namespace nlinkrl {
@@ -29,6 +30,10 @@ class PendulumBatch {
   // Curriculum input: coefficients per part (cart + each joint), the same for every copy.
   // Throws UserError on a wrong length or a negative or non-finite value.
   void set_spring_dampers(const SpringDampers& sd);
+  // The same from one row of a table checked when it was made, with no per-value checks (a
+  // curriculum's per-step hand-over). UserError if the table is for another number of links
+  // or has no such row.
+  void set_spring_dampers(const SpringDamperTable& table, long row);
   const SpringDampers& spring_dampers() const { return springs_; }
 
   // Advance every copy by one RL step h with RK4 (model.substeps() steps of h/substeps),
