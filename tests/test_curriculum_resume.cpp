@@ -79,3 +79,28 @@ TEST_CASE("adaptive curriculum: stopped and resumed mid-curriculum equals an uni
   REQUIRE(end);
   CHECK(end->curriculum.at("state").at("level").get<double>() == 0.0);
 }
+
+TEST_CASE("the adaptive rule's parameters from the config reach the trainer", "[curriculum][train]") {
+  use_threads(1);
+  const std::string dir = fresh_dir("params");
+  TrainConfig c = TrainConfig::defaults(1);
+  c.seed = 5;
+  c.eval.reeval_sets = 0;
+  c.curriculum.values = "1,0.8";
+  c.curriculum.adaptive = true;
+  c.curriculum.adaptive_params = {0.9, 0.95, 0.001};
+  c.max_steps = 2 * 1280;
+  train(c, dir, false, {true});
+  std::vector<double> levels;
+  rows_of(dir, &levels);
+  REQUIRE(levels.size() == 2);
+  // min_step 0.9: at most a tenth of the help is left after each rollout (the defaults,
+  // 0.5-0.8 per rollout, would leave at least 0.2 and 0.04).
+  CHECK(levels[0] <= 0.1 + 1e-12);
+  CHECK(levels[0] >= 0.05 - 1e-12);
+  CHECK(levels[1] <= 0.01 + 1e-12);
+  // And the resume state records them, so a resume cannot change them silently.
+  const auto saved = CheckpointManager(dir, 3).latest();
+  REQUIRE(saved);
+  CHECK(saved->curriculum.at("min_step").get<double>() == 0.9);
+}

@@ -138,4 +138,24 @@ TEST_CASE("configuration files: defaults, overrides and one-line errors", "[io][
   CHECK_THAT(error_of("[nonsense]\nx = 1\n"), Catch::Contains("unknown key [nonsense] x"));
   CHECK_THAT(error_of("[ppo\n"), Catch::Contains("bad.toml:"));
   CHECK_THAT(error_of("[run]\naction = \"both\"\n"), Catch::Contains("continuous or discrete"));
+  CHECK_THAT(error_of("[curriculum]\nadaptive_min_step = 0\n"),
+             Catch::Contains("curriculum.adaptive_min_step must be in (0, 1), got 0"));
+  CHECK_THAT(error_of("[curriculum]\nadaptive_min_step = 0.6\nadaptive_max_step = 0.5\n"),
+             Catch::Contains("curriculum.adaptive_max_step must be in [adaptive_min_step 0.6, 1)"));
+  CHECK_THAT(error_of("[curriculum]\nadaptive_floor = 1.5\n"),
+             Catch::Contains("curriculum.adaptive_floor must be in (0, 1), got 1.5"));
+
+  // The adaptive rule's parameters: defaults from AdaptiveParams, set from the file, and
+  // carried through the resolved config.
+  const TrainConfig d = TrainConfig::defaults(1);
+  CHECK(d.curriculum.adaptive_params == AdaptiveParams{});
+  const TrainConfig a = TrainConfig::from_toml_file(write_text(
+      dir + "/adaptive.toml",
+      "[curriculum]\nvalues = \"1,0.8\"\nadaptive = true\nadaptive_min_step = 0.65\n"
+      "adaptive_max_step = 0.85\nadaptive_floor = 0.1\n"));
+  CHECK(a.curriculum.adaptive_params.min_step == 0.65);
+  CHECK(a.curriculum.adaptive_params.max_step == 0.85);
+  CHECK(a.curriculum.adaptive_params.floor == 0.1);
+  const TrainConfig a2 = TrainConfig::from_toml_file(write_text(dir + "/adaptive2.toml", a.to_toml()));
+  CHECK(a2.curriculum.adaptive_params == a.curriculum.adaptive_params);
 }

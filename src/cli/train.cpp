@@ -51,6 +51,12 @@ void add_train(CLI::App& root, Runner& run) {
   auto* clk = app->add_option("--cl-factor", f->cl.factor, "decay factor of the exponential function (0.005)");
   auto* clz = app->add_option("--cl-damping", f->cl.damping, "damping ratio zeta [s]: d = zeta * k (0.1)");
   auto* cla = app->add_flag("--cl-adaptive", f->cl.adaptive, "withdraw assistance on performance (docs/curriculum.md)");
+  auto* clmin = app->add_option("--cl-min-step", f->cl.adaptive_params.min_step,
+                                "adaptive: fraction of the help left withdrawn per rollout at score 0 (0.5)");
+  auto* clmax = app->add_option("--cl-max-step", f->cl.adaptive_params.max_step,
+                                "adaptive: ... at score 1 (0.8)");
+  auto* clfl = app->add_option("--cl-floor", f->cl.adaptive_params.floor,
+                               "adaptive: level below which the help ends for good (0.05)");
   app->add_option("--threads", f->threads, "LibTorch/OpenBLAS threads (1 keeps runs deterministic)")->capture_default_str();
   app->add_flag("--quiet", f->quiet, "no progress lines");
 
@@ -86,6 +92,9 @@ void add_train(CLI::App& root, Runner& run) {
       if (clk->count()) c.curriculum.factor = f->cl.factor;
       if (clz->count()) c.curriculum.damping = f->cl.damping;
       if (cla->count()) c.curriculum.adaptive = true;
+      if (clmin->count()) c.curriculum.adaptive_params.min_step = f->cl.adaptive_params.min_step;
+      if (clmax->count()) c.curriculum.adaptive_params.max_step = f->cl.adaptive_params.max_step;
+      if (clfl->count()) c.curriculum.adaptive_params.floor = f->cl.adaptive_params.floor;
       if (dir.empty()) dir = fmt::format("runs/{}link_seed{}", c.model.links, c.seed);
       TrainOptions opt;
       opt.quiet = f->quiet;

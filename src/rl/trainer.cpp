@@ -38,7 +38,7 @@ std::unique_ptr<CurriculumPolicy> make_curriculum(const CurriculumConfig& c, int
   if (c.adaptive) {
     if (!c.schedule.empty()) throw UserError("--cl-adaptive takes --cl-values, not a schedule");
     return std::make_unique<AdaptiveCurriculum>(parse_double_list(c.values, "--cl-values"),
-                                                AdaptiveParams{}, c.damping, links);
+                                                c.adaptive_params, c.damping, links);
   }
   const DecayFunction f = parse_decay_function(c.function);
   Schedule s = c.schedule.empty() ? Schedule::from_values(c.values, c.decay_steps, links)

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "nlinkrl/curriculum/adaptive_curriculum.hpp"
 #include "nlinkrl/env/pendulum_model.hpp"
 
 namespace nlinkrl {
@@ -47,6 +48,7 @@ struct CurriculumConfig {
   double factor = 0.005;          // decay factor of the exponential function
   double damping = 0.1;           // zeta [s]: d_j = zeta * k_j
   bool adaptive = false;          // withdraw assistance on performance (docs/curriculum.md)
+  AdaptiveParams adaptive_params; // the adaptive rule's min_step, max_step, floor
   bool enabled() const { return !values.empty() || !schedule.empty(); }
 };
 
