@@ -45,18 +45,24 @@ std::vector<std::string> rows_of(const std::string& dir, std::vector<double>* le
   return rows;
 }
 
+// 1 link, seed 5, the adaptive rule from [1 0.8], no fresh test sets.
+TrainConfig adaptive_config() {
+  TrainConfig c = TrainConfig::defaults(1);
+  c.seed = 5;
+  c.eval.reeval_sets = 0;
+  c.curriculum.values = "1,0.8";
+  c.curriculum.adaptive = true;
+  return c;
+}
+
 }  // namespace
 
 TEST_CASE("adaptive curriculum: stopped and resumed mid-curriculum equals an uninterrupted run",
           "[curriculum][train][resume]") {
   use_threads(1);
   const std::string a = fresh_dir("resumed"), b = fresh_dir("straight");
-  TrainConfig c = TrainConfig::defaults(1);
-  c.seed = 5;
-  c.eval.reeval_sets = 0;
+  TrainConfig c = adaptive_config();
   c.checkpoint_every = 1;
-  c.curriculum.values = "1,0.8";
-  c.curriculum.adaptive = true;
   c.max_steps = 2 * 1280;  // two rollouts: level in (0, 1) with the defaults
   train(c, a, false, {true});
   const auto mid = CheckpointManager(a, 3).latest();
@@ -83,11 +89,7 @@ TEST_CASE("adaptive curriculum: stopped and resumed mid-curriculum equals an uni
 TEST_CASE("the adaptive rule's parameters from the config reach the trainer", "[curriculum][train]") {
   use_threads(1);
   const std::string dir = fresh_dir("params");
-  TrainConfig c = TrainConfig::defaults(1);
-  c.seed = 5;
-  c.eval.reeval_sets = 0;
-  c.curriculum.values = "1,0.8";
-  c.curriculum.adaptive = true;
+  TrainConfig c = adaptive_config();
   c.curriculum.adaptive_params = {0.9, 0.95, 0.001};
   c.max_steps = 2 * 1280;
   train(c, dir, false, {true});
