@@ -231,14 +231,7 @@ void TrainConfig::validate() const {
           "curriculum.values needs decay_steps > 0 (or adaptive = true)");
   require(cl.factor > 0 && cl.factor <= 1, fmt::format("curriculum.factor must be in (0, 1], got {}", cl.factor));
   require(cl.damping >= 0, fmt::format("curriculum.damping must be >= 0, got {}", cl.damping));
-  const AdaptiveParams& ap = cl.adaptive_params;
-  require(ap.min_step > 0 && ap.min_step < 1,
-          fmt::format("curriculum.adaptive_min_step must be in (0, 1), got {}", ap.min_step));
-  require(ap.max_step >= ap.min_step && ap.max_step < 1,
-          fmt::format("curriculum.adaptive_max_step must be in [adaptive_min_step {}, 1), got {}",
-                      ap.min_step, ap.max_step));
-  require(ap.floor > 0 && ap.floor < 1,
-          fmt::format("curriculum.adaptive_floor must be in (0, 1), got {}", ap.floor));
+  cl.adaptive_params.check("curriculum.", "adaptive_");
 }
 
 std::string TrainConfig::to_toml() const {

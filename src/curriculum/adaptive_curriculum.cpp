@@ -11,13 +11,13 @@
 
 namespace nlinkrl {
 
-void AdaptiveParams::check() const {
-  auto fail = [](const char* what, double v, const std::string& rule) {
-    throw UserError(fmt::format("adaptive curriculum {} must be {}, got {}", what, rule, v));
+void AdaptiveParams::check(const char* where, const char* name) const {
+  auto fail = [&](const char* what, double v, const std::string& rule) {
+    throw UserError(fmt::format("{}{}{} must be {}, got {}", where, name, what, rule, v));
   };
   if (!(min_step > 0 && min_step < 1)) fail("min_step", min_step, "in (0, 1)");
   if (!(max_step >= min_step && max_step < 1))
-    fail("max_step", max_step, fmt::format("in [min_step {}, 1)", min_step));
+    fail("max_step", max_step, fmt::format("in [{}min_step {}, 1)", name, min_step));
   if (!(floor > 0 && floor < 1)) fail("floor", floor, "in (0, 1)");
 }
 

@@ -69,7 +69,7 @@ void Curriculum::coefficients(long t, SpringDampers& out) const {
   const size_t P = static_cast<size_t>(schedule_.parts());
   out.stiffness.resize(P);  // no allocation once out has held P values
   out.damping.resize(P);
-  if (t >= 0 && t < table_.rows()) {
+  if (in_table(t)) {
     const double* k = table_.stiffness(t);
     const double* d = table_.damping(t);
     for (size_t j = 0; j < P; ++j) {  // a loop, not memmove: P is a handful
@@ -82,7 +82,7 @@ void Curriculum::coefficients(long t, SpringDampers& out) const {
 }
 
 void Curriculum::apply(long t, PendulumBatch& envs, SpringDampers& scratch) const {
-  if (t >= 0 && t < table_.rows()) envs.set_spring_dampers(table_, t);
+  if (in_table(t)) envs.set_spring_dampers(table_, t);
   else CurriculumPolicy::apply(t, envs, scratch);
 }
 

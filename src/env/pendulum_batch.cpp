@@ -1,7 +1,6 @@
 #include "nlinkrl/env/pendulum_batch.hpp"
 
 #include <cmath>
-#include <limits>
 
 #include <fmt/format.h>
 
@@ -32,7 +31,7 @@ namespace {
 bool valid_coefficients(const std::vector<double>& v, size_t parts) {
   if (!v.empty() && v.size() != parts) return false;
   bool ok = true;
-  for (double x : v) ok &= (x >= 0.0) & (x <= std::numeric_limits<double>::max());
+  for (double x : v) ok &= valid_coefficient(x);
   return ok;
 }
 
@@ -42,7 +41,7 @@ bool valid_coefficients(const std::vector<double>& v, size_t parts) {
     throw UserError(fmt::format("{} needs {} values (cart + {} joints), got {}", what, parts,
                                 parts - 1, v.size()));
   for (double x : v)
-    if (!(x >= 0 && x <= std::numeric_limits<double>::max()))
+    if (!valid_coefficient(x))
       throw UserError(fmt::format("{} must be finite and >= 0, got {}", what, x));
   throw UserError(fmt::format("{} rejected", what));  // not reached
 }

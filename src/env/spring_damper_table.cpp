@@ -1,7 +1,5 @@
 #include "nlinkrl/env/spring_damper_table.hpp"
 
-#include <limits>
-
 #include <fmt/format.h>
 
 #include "nlinkrl/util/error.hpp"
@@ -18,7 +16,7 @@ SpringDamperTable::SpringDamperTable(int parts, std::vector<double> values)
   nonzero_.assign(values_.size() / width, 0);
   for (size_t i = 0; i < values_.size(); ++i) {
     const double x = values_[i];
-    if (!(x >= 0 && x <= std::numeric_limits<double>::max()))  // also NaN and +inf
+    if (!valid_coefficient(x))
       throw UserError(fmt::format("spring-damper table: row {} {} {} must be finite and >= 0, got {}",
                                   i / width, i % width < static_cast<size_t>(parts) ? "stiffness" : "damping",
                                   i % static_cast<size_t>(parts), x));

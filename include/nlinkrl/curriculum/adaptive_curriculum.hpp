@@ -26,8 +26,9 @@ struct AdaptiveParams {
   double max_step = 0.8;  // ... at score 1 (linear in between)
   double floor = 0.05;    // below this the help is dropped to exactly 0 for good
 
-  // UserError naming the bad value: 0 < min_step <= max_step < 1, 0 < floor < 1.
-  void check() const;
+  // UserError naming the bad value: 0 < min_step <= max_step < 1, 0 < floor < 1. Names are
+  // written where + name + field, e.g. "curriculum." + "adaptive_" + "min_step" for a config.
+  void check(const char* where = "adaptive curriculum ", const char* name = "") const;
   // Upper bound on the rollouts from level 1 to 0: the smallest n with (1-min_step)^n < floor.
   int max_rollouts() const;
   bool operator==(const AdaptiveParams& o) const;

@@ -69,6 +69,7 @@ class Curriculum : public CurriculumPolicy {
  private:
   // Weight g of stage i at t, or -1 once finished.
   double weight(long t, size_t& stage) const;
+  bool in_table(long t) const { return t >= 0 && t < table_.rows(); }
   // The coefficients computed from the schedule: stiffness to k[0..N], damping to d[0..N].
   void compute(long t, double* k, double* d) const;
 

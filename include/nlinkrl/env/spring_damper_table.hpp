@@ -8,6 +8,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "nlinkrl/env/spring_dampers.hpp"
+
 namespace nlinkrl {
 
 class SpringDamperTable {

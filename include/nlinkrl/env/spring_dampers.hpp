@@ -3,9 +3,15 @@
 //   F_0 = -k_0 x - d_0 xdot,   tau_j = -k_j phi_j - d_j phidot_j.
 #pragma once
 
+#include <limits>
 #include <vector>
 
 namespace nlinkrl {
+
+// A usable coefficient: finite and >= 0 (NaN fails both comparisons). Branch-free.
+inline bool valid_coefficient(double x) {
+  return (x >= 0.0) & (x <= std::numeric_limits<double>::max());
+}
 
 struct SpringDampers {
   std::vector<double> stiffness;  // k_0 [N/m], k_1..k_N [N m/rad]; empty = none
