@@ -152,3 +152,33 @@ TEST_CASE("a spring-damper table is checked once, when made", "[curriculum][vali
   CHECK_THROWS_WITH(one_link.set_spring_dampers(table, 2), Contains("has no row 2"));
   CHECK_THROWS_WITH(two_links.set_spring_dampers(table, 0), Contains("for 3 parts"));
 }
+
+TEST_CASE("a table row is read in place until the next hand-over, and a copied batch keeps its own", "[curriculum]") {
+  const PendulumModel model = model_of(1);
+  const SpringDamperTable table(2, {5, 3, 0.5, 0.3, 0, 0, 0, 0});
+  const SpringDampers row0{{5, 3}, {0.5, 0.3}}, other{{1, 7}, {0.1, 0.7}};
+  PendulumBatch by_row(model, 1, 9), by_checks(model, 1, 9);
+  by_row.reset_all();
+  by_checks.reset_all();
+  by_row.set_spring_dampers(table, 0);
+  by_checks.set_spring_dampers(row0);
+  PendulumBatch row_copy = by_row;        // reads the same table row
+  PendulumBatch checked_copy = by_checks;  // owns a copy of the coefficients
+  by_checks.set_spring_dampers(other);     // must not reach checked_copy
+  by_row.set_spring_dampers(other);        // a checked hand-over replaces the row
+  PendulumBatch row0_fresh(model, 1, 9), other_fresh(model, 1, 9);
+  row0_fresh.reset_all();
+  other_fresh.reset_all();
+  row0_fresh.set_spring_dampers(row0);
+  other_fresh.set_spring_dampers(other);
+  const double f = 2.0;
+  for (PendulumBatch* b : {&by_row, &by_checks, &row_copy, &checked_copy, &row0_fresh, &other_fresh})
+    for (int i = 0; i < 20; ++i) b->step(&f);
+  CHECK(bit_identical(row_copy, row0_fresh));
+  CHECK(bit_identical(checked_copy, row0_fresh));
+  CHECK(bit_identical(by_row, other_fresh));
+  CHECK(bit_identical(by_checks, other_fresh));
+  CHECK_FALSE(bit_identical(row0_fresh, other_fresh));
+  CHECK(row_copy.spring_dampers().stiffness == row0.stiffness);
+  CHECK(by_row.spring_dampers().damping == other.damping);
+}

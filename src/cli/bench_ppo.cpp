@@ -109,16 +109,25 @@ void bench_evaluation(benchmark::State& st, int links) {
 
 // Environment step: without springs; with the t = 0 springs held (what the spring terms of the
 // dynamics cost); with the coefficients updated before each step, as training does.
+// fixed_states: every step starts from the next of the same 256 reset states in every mode,
+// so the modes differ only in the curriculum's work. Otherwise the copy runs freely under a
+// constant force, and the springs also change the trajectory (how often it falls and resets).
 enum class SpringMode { none, held, updated };
 
 const char* to_string(SpringMode m) {
   return m == SpringMode::none ? "without" : m == SpringMode::held ? "held" : "with";
 }
 
-void bench_curriculum(benchmark::State& st, int links, SpringMode mode) {
+void bench_curriculum(benchmark::State& st, int links, SpringMode mode, bool fixed_states) {
   const PendulumModel model = model_of(links);
   PendulumBatch envs(model, 1, 1);
-  envs.reset_all();
+  constexpr int kStarts = 256;
+  Eigen::MatrixXd starts(kStarts, model.state_dim());
+  for (int i = 0; i < kStarts; ++i) {
+    envs.reset_all();
+    starts.row(i) = envs.states().row(0);
+  }
+  int next_start = 0;
   const Curriculum cl = paper_curriculum(links);
   const long end = cl.schedule().end_step();
   SpringDampers sd;
@@ -131,6 +140,10 @@ void bench_curriculum(benchmark::State& st, int links, SpringMode mode) {
     if (mode == SpringMode::updated) {
       cl.apply(t, envs, sd);
       if (++t == end) t = 0;
+    }
+    if (fixed_states) {
+      envs.states().row(0) = starts.row(next_start);
+      next_start = (next_start + 1) % kStarts;
     }
     const double f = 0.5;
     envs.step(&f);
@@ -150,7 +163,7 @@ void bench_curriculum_update(benchmark::State& st, int links) {
   long t = 0;
   for (auto _ : st) {
     cl.apply(t, envs, sd);
-    benchmark::DoNotOptimize(envs.spring_dampers().stiffness.data());
+    benchmark::DoNotOptimize(envs);
     if (++t == end) t = 0;
   }
   st.counters["ns_per_update"] = benchmark::Counter(static_cast<double>(st.iterations()) * 1e-9,
@@ -171,12 +184,16 @@ void register_ppo_benchmarks() {
   for (int links : {1, 2, 3})
     register_bench(fmt::format("ppo/evaluation/links:{}", links), {{"bench", "evaluation"}, {"links", links}},
                    [links](benchmark::State& st) { bench_evaluation(st, links); });
-  for (int links : {1, 3})
-    for (SpringMode mode : {SpringMode::none, SpringMode::held, SpringMode::updated})
-      register_bench(fmt::format("curriculum/env_step/links:{}/{}", links, to_string(mode)),
-                     {{"bench", "curriculum"}, {"step", "env"}, {"links", links},
-                      {"curriculum", mode == SpringMode::updated}, {"springs", mode != SpringMode::none}},
-                     [links, mode](benchmark::State& st) { bench_curriculum(st, links, mode); });
+  for (bool fixed_states : {true, false})
+    for (int links : {1, 3})
+      for (SpringMode mode : {SpringMode::none, SpringMode::held, SpringMode::updated})
+        register_bench(fmt::format("curriculum/{}/links:{}/{}", fixed_states ? "env_step" : "env_run",
+                                   links, to_string(mode)),
+                       {{"bench", "curriculum"}, {"step", fixed_states ? "env" : "env_run"}, {"links", links},
+                        {"curriculum", mode == SpringMode::updated}, {"springs", mode != SpringMode::none}},
+                       [links, mode, fixed_states](benchmark::State& st) {
+                         bench_curriculum(st, links, mode, fixed_states);
+                       });
   for (int links : {1, 3})
     register_bench(fmt::format("curriculum/update/links:{}", links),
                    {{"bench", "curriculum"}, {"step", "update"}, {"links", links}, {"curriculum", true}},

@@ -111,8 +111,9 @@ ChainDynamics::ChainDynamics(const PendulumModel& model, int copies)
 }
 
 void ChainDynamics::derivative(const double* state, const double* force,
-                               const SpringDampers* springs, double* deriv) {
-  if (springs != nullptr && springs->empty()) springs = nullptr;
+                               const SpringDamperView* springs, double* deriv) {
+  if (springs != nullptr && springs->stiffness == nullptr && springs->damping == nullptr)
+    springs = nullptr;
   // Fixed sizes let the compiler unroll the per-copy algebra completely.
   switch (n_) {
     case 1: derivative_impl<1>(state, force, springs, deriv); break;
@@ -125,7 +126,7 @@ void ChainDynamics::derivative(const double* state, const double* force,
 
 template <int NT>
 void ChainDynamics::derivative_impl(const double* state, const double* force,
-                                    const SpringDampers* springs, double* deriv) {
+                                    const SpringDamperView* springs, double* deriv) {
   const int N = NT > 0 ? NT : n_;
   const int K = k_;
   const size_t P = static_cast<size_t>(padded_);  // row stride of the scratch arrays
@@ -190,7 +191,7 @@ void ChainDynamics::derivative_impl(const double* state, const double* force,
 
 template <int NT, bool kSprings, bool kFriction>
 __attribute__((always_inline)) inline void ChainDynamics::accelerations(const double* state, const double* force,
-                                  const SpringDampers* springs, double* deriv) {
+                                  const SpringDamperView* springs, double* deriv) {
   // Fixed N: blocks of kLanes copies, one per vector lane. Any other N: one copy at a time.
   using V = std::conditional_t<(NT > 0), Lanes, double>;
   constexpr int W = NT > 0 ? kLanes : 1;
@@ -215,12 +216,14 @@ __attribute__((always_inline)) inline void ChainDynamics::accelerations(const do
     for (int l = 0; l < N; ++l) b_v[p][l] = splat<V>(model_.b()[p * N + l]);
   }
   constexpr bool kTorques = kSprings || kFriction;
-  double k_sd[kMax] = {}, d_sd[kMax] = {}, fr[kMaxN] = {};
+  // The coefficients are read in place (no per-call copy); a kind not given reads zeros.
+  static constexpr double kNoCoefficients[kMax] = {};
+  double fr[kMaxN] = {};
+  const double* k_sd = kNoCoefficients;
+  const double* d_sd = kNoCoefficients;
   if constexpr (kSprings) {
-    for (int j = 0; j <= N; ++j) {
-      if (!springs->stiffness.empty()) k_sd[j] = springs->stiffness[j];
-      if (!springs->damping.empty()) d_sd[j] = springs->damping[j];
-    }
+    if (springs->stiffness != nullptr) k_sd = springs->stiffness;
+    if (springs->damping != nullptr) d_sd = springs->damping;
   }
   if constexpr (kFriction)
     for (int j = 0; j < N; ++j) fr[j] = model_.friction_torque()[j];

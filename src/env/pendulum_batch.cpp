@@ -22,6 +22,9 @@ PendulumBatch::PendulumBatch(const PendulumModel& model, int copies, std::uint64
   terminated_.assign(k_, 0);
   truncated_.assign(k_, 0);
   episode_steps_.assign(k_, 0);
+  // Always one coefficient per part (zero = none), so a per-step hand-over never resizes.
+  springs_.stiffness.assign(static_cast<size_t>(model.links()) + 1, 0.0);
+  springs_.damping.assign(static_cast<size_t>(model.links()) + 1, 0.0);
 }
 
 namespace {
@@ -57,40 +60,56 @@ void PendulumBatch::set_spring_dampers(const SpringDampers& sd) {
   if (!valid_coefficients(sd.damping, parts))
     throw_bad_coefficients(sd.damping, parts, "damper coefficient");
   bool any = false;
-  // Element by element: for a handful of values a loop beats assign()'s call to memmove.
-  auto copy = [&any](const std::vector<double>& from, std::vector<double>& to) {
-    to.resize(from.size());
-    for (size_t j = 0; j < from.size(); ++j) {
-      to[j] = from[j];
-      any |= from[j] != 0.0;
+  // Element by element: for a handful of values a loop beats a call to memmove. An empty
+  // vector means none of that kind: zeros.
+  auto copy = [&any, parts](const std::vector<double>& from, std::vector<double>& to) {
+    const bool given = !from.empty();
+    for (size_t j = 0; j < parts; ++j) {
+      to[j] = given ? from[j] : 0.0;
+      any |= to[j] != 0.0;
     }
   };
   copy(sd.stiffness, springs_.stiffness);
   copy(sd.damping, springs_.damping);
+  table_ = nullptr;
   // All-zero coefficients take the exact unassisted path (bit-identical to no curriculum).
   has_springs_ = any;
 }
 
+namespace {
+// Out of line and cold: keeps the per-step hand-over below free of fmt's stack frame.
+[[noreturn, gnu::cold, gnu::noinline]] void throw_no_table_row(const SpringDamperTable& table,
+                                                               long row, int parts) {
+  throw UserError(fmt::format("spring-damper table of {} parts and {} rows has no row {} for "
+                              "{} parts", table.parts(), table.rows(), row, parts));
+}
+}  // namespace
+
 void PendulumBatch::set_spring_dampers(const SpringDamperTable& table, long row) {
   const int parts = model_.links() + 1;
-  if (table.parts() != parts || row < 0 || row >= table.rows())
-    throw UserError(fmt::format("spring-damper table of {} parts and {} rows has no row {} for "
-                                "{} parts", table.parts(), table.rows(), row, parts));
-  const double* k = table.stiffness(row);
-  const double* d = table.damping(row);
-  springs_.stiffness.resize(static_cast<size_t>(parts));
-  springs_.damping.resize(static_cast<size_t>(parts));
-  for (int j = 0; j < parts; ++j) {
-    springs_.stiffness[j] = k[j];
-    springs_.damping[j] = d[j];
-  }
+  if (table.parts() != parts || row < 0 || row >= table.rows()) [[unlikely]]
+    throw_no_table_row(table, row, parts);
+  table_ = &table;
+  table_row_ = row;
   has_springs_ = table.any(row);
+}
+
+SpringDampers PendulumBatch::spring_dampers() const {
+  if (table_ == nullptr) return springs_;
+  const int parts = model_.links() + 1;
+  const double* k = table_->stiffness(table_row_);
+  const double* d = table_->damping(table_row_);
+  return {std::vector<double>(k, k + parts), std::vector<double>(d, d + parts)};
 }
 
 void PendulumBatch::integrate(const double* forces) {
   const int S = model_.substeps();
   const double h = model_.dt() / S;
-  const SpringDampers* sd = has_springs_ ? &springs_ : nullptr;
+  // Resolved here, once per step: a copied batch reads its own coefficients, not the original's.
+  const SpringDamperView view =
+      table_ != nullptr ? SpringDamperView{table_->stiffness(table_row_), table_->damping(table_row_)}
+                        : SpringDamperView{springs_.stiffness.data(), springs_.damping.data()};
+  const SpringDamperView* sd = has_springs_ ? &view : nullptr;
   double* x = state_.data();
   double* y = stage_.data();
   const Eigen::Index size = state_.size();

@@ -40,18 +40,18 @@ class ChainDynamics {
 
   // deriv = d/dt state for every copy, given the horizontal force on each cart [N].
   // springs may be null (no curriculum). No allocation.
-  void derivative(const double* state, const double* force, const SpringDampers* springs,
+  void derivative(const double* state, const double* force, const SpringDamperView* springs,
                   double* deriv);
 
   int copies() const { return k_; }
 
  private:
   template <int NT>
-  void derivative_impl(const double* state, const double* force, const SpringDampers* springs,
+  void derivative_impl(const double* state, const double* force, const SpringDamperView* springs,
                        double* deriv);
   // kSprings / kFriction: which joint torques exist (none: the unassisted, frictionless chain).
   template <int NT, bool kSprings, bool kFriction>
-  void accelerations(const double* state, const double* force, const SpringDampers* springs,
+  void accelerations(const double* state, const double* force, const SpringDamperView* springs,
                      double* deriv);
 
   const PendulumModel& model_;

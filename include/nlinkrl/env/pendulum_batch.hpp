@@ -30,11 +30,13 @@ class PendulumBatch {
   // Curriculum input: coefficients per part (cart + each joint), the same for every copy.
   // Throws UserError on a wrong length or a negative or non-finite value.
   void set_spring_dampers(const SpringDampers& sd);
-  // The same from one row of a table checked when it was made, with no per-value checks (a
-  // curriculum's per-step hand-over). UserError if the table is for another number of links
-  // or has no such row.
+  // The same from one row of a table checked when it was made (a curriculum's per-step
+  // hand-over): no checks and no copy, the batch reads the row in place, so the table must
+  // outlive its use here (until the next set_spring_dampers). UserError if the table is for
+  // another number of links or has no such row.
   void set_spring_dampers(const SpringDamperTable& table, long row);
-  const SpringDampers& spring_dampers() const { return springs_; }
+  // A copy of the coefficients in use: N + 1 of each kind, zeros where none were given.
+  SpringDampers spring_dampers() const;
 
   // Advance every copy by one RL step h with RK4 (model.substeps() steps of h/substeps),
   // the force on each cart held constant [N]. No reward, no flags, no allocation.
@@ -69,7 +71,9 @@ class PendulumBatch {
   int k_;
   Eigen::MatrixXd state_, stage_, k1_, k2_, k3_, k4_;
   ChainDynamics dynamics_;
-  SpringDampers springs_;
+  SpringDampers springs_;                      // set by the checked set_spring_dampers
+  const SpringDamperTable* table_ = nullptr;   // or a table's row, read in place
+  long table_row_ = 0;
   bool has_springs_ = false;
   Eigen::VectorXd reward_;
   std::vector<std::uint8_t> terminated_, truncated_;

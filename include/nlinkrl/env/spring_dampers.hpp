@@ -26,4 +26,11 @@ struct SpringDampers {
   }
 };
 
+// What the dynamics read: N + 1 stiffness and N + 1 damping values, already checked, held
+// elsewhere (a SpringDampers or a row of a SpringDamperTable); null = none of that kind.
+struct SpringDamperView {
+  const double* stiffness = nullptr;
+  const double* damping = nullptr;
+};
+
 }  // namespace nlinkrl
