@@ -108,6 +108,15 @@ ChainDynamics::ChainDynamics(const PendulumModel& model, int copies)
   sin_.assign(nk, 0.0);
   cos_.assign(nk, 1.0);
   tanh_.assign(nk, 0.0);
+  // Model constants, each repeated once per vector lane: a_p (negated), g a_p, then b_pl.
+  const int n = n_;
+  lane_consts_.assign(static_cast<size_t>(2 * n + n * n) * kLanes, 0.0);
+  auto put = [&](int i, double v) { for (int l = 0; l < kLanes; ++l) lane_consts_[i * kLanes + l] = v; };
+  for (int p = 0; p < n; ++p) {
+    put(p, -model_.a()[p]);
+    put(n + p, model_.gravity() * model_.a()[p]);
+    for (int l = 0; l < n; ++l) put(2 * n + p * n + l, model_.b()[p * n + l]);
+  }
 }
 
 void ChainDynamics::derivative(const double* state, const double* force,
@@ -180,16 +189,27 @@ void ChainDynamics::derivative_impl(const double* state, const double* force,
 
   // Pass 2: the accelerations, with only the joint torques that exist (each variant inlined,
   // so a curriculum costs its few multiplications and no call or friction loads).
-  if (springs != nullptr) {
-    if (friction) accelerations<NT, true, true>(state, force, springs, deriv);
-    else accelerations<NT, true, false>(state, force, springs, deriv);
+  // One copy (the paper's setting) is its own variant: every offset is then a constant.
+  if (K == 1) {
+    if (springs != nullptr) {
+      if (friction) accelerations<NT, true, true, 1>(state, force, springs, deriv);
+      else accelerations<NT, true, false, 1>(state, force, springs, deriv);
+    } else {
+      if (friction) accelerations<NT, false, true, 1>(state, force, nullptr, deriv);
+      else accelerations<NT, false, false, 1>(state, force, nullptr, deriv);
+    }
   } else {
-    if (friction) accelerations<NT, false, true>(state, force, nullptr, deriv);
-    else accelerations<NT, false, false>(state, force, nullptr, deriv);
+    if (springs != nullptr) {
+      if (friction) accelerations<NT, true, true, 0>(state, force, springs, deriv);
+      else accelerations<NT, true, false, 0>(state, force, springs, deriv);
+    } else {
+      if (friction) accelerations<NT, false, true, 0>(state, force, nullptr, deriv);
+      else accelerations<NT, false, false, 0>(state, force, nullptr, deriv);
+    }
   }
 }
 
-template <int NT, bool kSprings, bool kFriction>
+template <int NT, bool kSprings, bool kFriction, int KT>
 __attribute__((always_inline)) inline void ChainDynamics::accelerations(const double* state, const double* force,
                                   const SpringDamperView* springs, double* deriv) {
   // Fixed N: blocks of kLanes copies, one per vector lane. Any other N: one copy at a time.
@@ -199,22 +219,22 @@ __attribute__((always_inline)) inline void ChainDynamics::accelerations(const do
   constexpr int kMax = kMaxN + 1;
   const int N = NT > 0 ? NT : n_;
   const int n = N + 1;
-  const int K = k_;
-  const size_t P = static_cast<size_t>(padded_);
+  const int K = KT > 0 ? KT : k_;
+  const size_t P = KT == 1 ? kLanes : static_cast<size_t>(padded_);
   auto col = [K](const double* p, int i) { return p + static_cast<size_t>(i) * K; };
   const double* sn = sin_.data();
   const double* cs = cos_.data();
   const double* th = tanh_.data();
 
-  // Model constants, in every lane once (local, so the stores below cannot alias them).
+  // M and 1/M in every lane (local, so the stores below cannot alias them).
   const double M = model_.total_mass();
   const V inv_m = splat<V>(1.0 / M);  // D_0 = M for every copy
-  V m_a[kMaxN], g_a[kMaxN], b_v[kMaxN][kMaxN];
-  for (int p = 0; p < N; ++p) {
-    m_a[p] = splat<V>(-model_.a()[p]);
-    g_a[p] = splat<V>(model_.gravity() * model_.a()[p]);
-    for (int l = 0; l < N; ++l) b_v[p][l] = splat<V>(model_.b()[p * N + l]);
-  }
+  // The others are read from lane_consts_ where they are used: memory operands, not registers
+  // that would spill (the stores to deriv may alias them, so they are not hoisted either).
+  const double* lc = lane_consts_.data();
+  auto m_a = [&](int p) { return load<V>(lc + p * kLanes, W); };
+  auto g_a = [&](int p) { return load<V>(lc + (N + p) * kLanes, W); };
+  auto b_v = [&](int p, int l) { return load<V>(lc + (2 * N + p * N + l) * kLanes, W); };
   constexpr bool kTorques = kSprings || kFriction;
   // The coefficients are read in place (no per-call copy); a kind not given reads zeros.
   static constexpr double kNoCoefficients[kMax] = {};
@@ -243,7 +263,7 @@ __attribute__((always_inline)) inline void ChainDynamics::accelerations(const do
     // Generalised forces: r[0] = Q_x, r[p + 1] = Q_p + g a_p s_p.
     V r[kMax];
     r[0] = load<V>(force + k0, lanes);
-    for (int p = 0; p < N; ++p) r[p + 1] = g_a[p] * s[p];
+    for (int p = 0; p < N; ++p) r[p + 1] = g_a(p) * s[p];
     if constexpr (kTorques) {
       // Joint torques on the relative angles, tau[N] = 0 closes the chain. (The same
       // expression order as with both kinds present: dropping a "- 0" term changes no bit.)
@@ -265,20 +285,20 @@ __attribute__((always_inline)) inline void ChainDynamics::accelerations(const do
     V A[kMax][kMax];
     A[0][0] = splat<V>(M);
     for (int p = 0; p < N; ++p) {
-      A[p + 1][0] = m_a[p] * c[p];
-      r[0] += m_a[p] * s[p] * w2[p];
+      A[p + 1][0] = m_a(p) * c[p];
+      r[0] += m_a(p) * s[p] * w2[p];
     }
     for (int p = 0; p < N; ++p) {
       for (int l = 0; l < N; ++l) {
         if (l == p) continue;  // sin(theta_p - theta_p) = 0
         const V sin_pl = s[p] * c[l] - c[p] * s[l];  // sin(theta_p - theta_l)
-        r[p + 1] -= b_v[p][l] * sin_pl * w2[l];
+        r[p + 1] -= b_v(p, l) * sin_pl * w2[l];
       }
       for (int l = 0; l < p; ++l) {
         const V cos_pl = c[p] * c[l] + s[p] * s[l];  // cos(theta_p - theta_l)
-        A[p + 1][l + 1] = b_v[p][l] * cos_pl;
+        A[p + 1][l + 1] = b_v(p, l) * cos_pl;
       }
-      A[p + 1][p + 1] = b_v[p][p];
+      A[p + 1][p + 1] = b_v(p, p);
     }
 
     // LDL^T: A = L D L^T, L unit lower triangular, stored below the diagonal of A.

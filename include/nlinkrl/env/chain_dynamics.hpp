@@ -24,7 +24,9 @@
 //           into link-major scratch rows; tanh of the friction from libm, copy by copy;
 //   pass 2: mass matrix, right-hand side and LDL^T solve, fully unrolled for N <= 4 (other N
 //           run the same loops one copy at a time); without springs and friction the torque
-//           terms are compiled out.
+//           terms are compiled out; a batch of one copy has its own variant with constant
+//           offsets; the model constants are read from memory where used, not held in
+//           registers that would spill.
 #pragma once
 
 #include <vector>
@@ -50,7 +52,8 @@ class ChainDynamics {
   void derivative_impl(const double* state, const double* force, const SpringDamperView* springs,
                        double* deriv);
   // kSprings / kFriction: which joint torques exist (none: the unassisted, frictionless chain).
-  template <int NT, bool kSprings, bool kFriction>
+  // KT = 1: exactly one copy (the paper's setting), so every offset is a constant; 0: any K.
+  template <int NT, bool kSprings, bool kFriction, int KT>
   void accelerations(const double* state, const double* force, const SpringDamperView* springs,
                      double* deriv);
 
@@ -58,6 +61,7 @@ class ChainDynamics {
   int n_, k_;
   int padded_;                            // K rounded up to whole vector blocks
   std::vector<double> sin_, cos_, tanh_;  // N x padded_ scratch (link-major)
+  std::vector<double> lane_consts_;       // model constants, once per vector lane
 };
 
 }  // namespace nlinkrl
