@@ -190,23 +190,18 @@ void ChainDynamics::derivative_impl(const double* state, const double* force,
   // Pass 2: the accelerations, with only the joint torques that exist (each variant inlined,
   // so a curriculum costs its few multiplications and no call or friction loads).
   // One copy (the paper's setting) is its own variant: every offset is then a constant.
-  if (K == 1) {
+  auto run = [&](auto copies) __attribute__((always_inline)) {
+    constexpr int KT = decltype(copies)::value;
     if (springs != nullptr) {
-      if (friction) accelerations<NT, true, true, 1>(state, force, springs, deriv);
-      else accelerations<NT, true, false, 1>(state, force, springs, deriv);
+      if (friction) accelerations<NT, true, true, KT>(state, force, springs, deriv);
+      else accelerations<NT, true, false, KT>(state, force, springs, deriv);
     } else {
-      if (friction) accelerations<NT, false, true, 1>(state, force, nullptr, deriv);
-      else accelerations<NT, false, false, 1>(state, force, nullptr, deriv);
+      if (friction) accelerations<NT, false, true, KT>(state, force, nullptr, deriv);
+      else accelerations<NT, false, false, KT>(state, force, nullptr, deriv);
     }
-  } else {
-    if (springs != nullptr) {
-      if (friction) accelerations<NT, true, true, 0>(state, force, springs, deriv);
-      else accelerations<NT, true, false, 0>(state, force, springs, deriv);
-    } else {
-      if (friction) accelerations<NT, false, true, 0>(state, force, nullptr, deriv);
-      else accelerations<NT, false, false, 0>(state, force, nullptr, deriv);
-    }
-  }
+  };
+  if (K == 1) run(std::integral_constant<int, 1>{});
+  else run(std::integral_constant<int, 0>{});
 }
 
 template <int NT, bool kSprings, bool kFriction, int KT>
