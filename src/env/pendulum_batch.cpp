@@ -94,21 +94,23 @@ void PendulumBatch::set_spring_dampers(const SpringDamperTable& table, long row)
   has_springs_ = table.any(row);
 }
 
+SpringDamperView PendulumBatch::coefficients() const {
+  // Resolved on use, never stored: a copied batch reads its own coefficients, not the original's.
+  if (table_ != nullptr) return {table_->stiffness(table_row_), table_->damping(table_row_)};
+  return {springs_.stiffness.data(), springs_.damping.data()};
+}
+
 SpringDampers PendulumBatch::spring_dampers() const {
-  if (table_ == nullptr) return springs_;
-  const int parts = model_.links() + 1;
-  const double* k = table_->stiffness(table_row_);
-  const double* d = table_->damping(table_row_);
-  return {std::vector<double>(k, k + parts), std::vector<double>(d, d + parts)};
+  const size_t parts = static_cast<size_t>(model_.links()) + 1;
+  const SpringDamperView v = coefficients();
+  return {std::vector<double>(v.stiffness, v.stiffness + parts),
+          std::vector<double>(v.damping, v.damping + parts)};
 }
 
 void PendulumBatch::integrate(const double* forces) {
   const int S = model_.substeps();
   const double h = model_.dt() / S;
-  // Resolved here, once per step: a copied batch reads its own coefficients, not the original's.
-  const SpringDamperView view =
-      table_ != nullptr ? SpringDamperView{table_->stiffness(table_row_), table_->damping(table_row_)}
-                        : SpringDamperView{springs_.stiffness.data(), springs_.damping.data()};
+  const SpringDamperView view = coefficients();  // once per step, not per right-hand side
   const SpringDamperView* sd = has_springs_ ? &view : nullptr;
   double* x = state_.data();
   double* y = stage_.data();

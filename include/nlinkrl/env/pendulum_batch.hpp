@@ -75,6 +75,7 @@ class PendulumBatch {
   const SpringDamperTable* table_ = nullptr;   // or a table's row, read in place
   long table_row_ = 0;
   bool has_springs_ = false;
+  SpringDamperView coefficients() const;  // the row or springs_, whichever is in use
   Eigen::VectorXd reward_;
   std::vector<std::uint8_t> terminated_, truncated_;
   std::vector<int> episode_steps_;
