@@ -3,6 +3,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <sys/wait.h>
 
 #include <catch2/catch.hpp>
@@ -87,4 +88,25 @@ TEST_CASE("eval rejects a missing or corrupt policy with one line", "[cli][eval]
     CHECK(lines(r.out) == 1);
   }
   std::remove(path.c_str());
+}
+
+TEST_CASE("train rejects curriculum flags the curriculum would ignore", "[cli][train][errors][curriculum]") {
+  // Each of these used to train with the flag silently dropped; the error names the flag.
+  const std::pair<const char*, const char*> cases[] = {
+      {"--cl-factor 0.5", "--cl-factor"},
+      {"--cl-decay-steps 7000", "--cl-decay-steps"},
+      {"--cl-damping 0.2", "--cl-damping"},
+      {"--cl-values 1,0.8 --cl-adaptive --cl-decay-steps 7000", "--cl-decay-steps"},
+      {"--cl-values 1,0.8 --cl-adaptive --cl-function linear", "--cl-function"},
+      {"--cl-values 1,0.8 --cl-decay-steps 7000 --cl-min-step 0.6", "--cl-min-step"},
+      {"--cl-values 1,0.8 --cl-decay-steps 7000 --cl-floor 0.1", "--cl-floor"},
+      {"--cl-schedule 1,8@5000 --cl-decay-steps 7000", "--cl-decay-steps"}};
+  for (const auto& [flags, name] : cases) {
+    const auto r = run(std::string("train --links 1 --max-steps 10 --quiet --out /nonexistent/never ") + flags);
+    INFO(flags << " -> " << r.out);
+    CHECK(r.code == 2);
+    CHECK(lines(r.out) == 1);
+    CHECK(r.out.rfind("nlinkrl: error:", 0) == 0);
+    CHECK(r.out.find(name) != std::string::npos);
+  }
 }

@@ -23,6 +23,33 @@ struct TrainFlags {
   bool quiet = false;
 };
 
+// A curriculum flag the resolved curriculum would not read is a mistake to report, not a value
+// to drop silently: decay flags with --cl-adaptive (which has no clock), adaptive flags without
+// it, --cl-decay-steps beside a schedule (whose stages carry their own), and any of them
+// without a curriculum at all.
+void reject_ignored_curriculum_flags(const CurriculumConfig& cl, std::initializer_list<CLI::Option*> decay,
+                                     std::initializer_list<CLI::Option*> adaptive,
+                                     std::initializer_list<CLI::Option*> either) {
+  const auto first_given = [](std::initializer_list<CLI::Option*> opts) -> const CLI::Option* {
+    for (const auto* o : opts)
+      if (o->count() > 0) return o;
+    return nullptr;
+  };
+  const bool none = cl.values.empty() && cl.schedule.empty();
+  for (const auto list : {decay, adaptive, either})
+    if (const auto* o = first_given(list); o != nullptr && none && !cl.adaptive)
+      throw UserError(fmt::format("{} needs a curriculum (--cl-values or --cl-schedule)", o->get_name()));
+  if (const auto* o = first_given(decay); o != nullptr && cl.adaptive)
+    throw UserError(fmt::format("{} does not apply to --cl-adaptive, which has no decay steps or decay function",
+                                o->get_name()));
+  if (const auto* o = first_given(adaptive); o != nullptr && !cl.adaptive)
+    throw UserError(fmt::format("{} applies only with --cl-adaptive", o->get_name()));
+  const auto* steps = *decay.begin();
+  if (steps->count() > 0 && !cl.schedule.empty())
+    throw UserError(fmt::format("{} does not apply to --cl-schedule, whose stages give their own (VALUES@T)",
+                                steps->get_name()));
+}
+
 }  // namespace
 
 void add_train(CLI::App& root, Runner& run) {
@@ -95,6 +122,7 @@ void add_train(CLI::App& root, Runner& run) {
       if (clmin->count()) c.curriculum.adaptive_params.min_step = f->cl.adaptive_params.min_step;
       if (clmax->count()) c.curriculum.adaptive_params.max_step = f->cl.adaptive_params.max_step;
       if (clfl->count()) c.curriculum.adaptive_params.floor = f->cl.adaptive_params.floor;
+      reject_ignored_curriculum_flags(c.curriculum, {cld, clf, clk}, {clmin, clmax, clfl}, {clz, cla});
       if (dir.empty()) dir = fmt::format("runs/{}link_seed{}", c.model.links, c.seed);
       TrainOptions opt;
       opt.quiet = f->quiet;
