@@ -91,6 +91,9 @@ add_test(NAME python_reference_env
   COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/reference/ppo_reference.py
           --check-env $<TARGET_FILE:nlinkrl>)
 
+# The paired comparison table behind docs/curriculum.md's held-out results, on hand-made arms.
+add_test(NAME python_arms_table COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/plots/test_arms.py)
+
 # A real single-node Slurm (slurm-wlm + munge from tools/setup.sh) runs a 2-task array sweep.
 add_test(NAME slurm_array_sweep
   COMMAND ${CMAKE_SOURCE_DIR}/tools/slurm/test_local.sh $<TARGET_FILE:nlinkrl>)
