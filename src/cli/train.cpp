@@ -27,27 +27,27 @@ struct TrainFlags {
 // to drop silently: decay flags with --cl-adaptive (which has no clock), adaptive flags without
 // it, --cl-decay-steps beside a schedule (whose stages carry their own), and any of them
 // without a curriculum at all.
-void reject_ignored_curriculum_flags(const CurriculumConfig& cl, std::initializer_list<CLI::Option*> decay,
-                                     std::initializer_list<CLI::Option*> adaptive,
-                                     std::initializer_list<CLI::Option*> either) {
-  const auto first_given = [](std::initializer_list<CLI::Option*> opts) -> const CLI::Option* {
+void reject_ignored_curriculum_flags(const CurriculumConfig& cl, const CLI::Option* decay_steps,
+                                     std::initializer_list<const CLI::Option*> decay,
+                                     std::initializer_list<const CLI::Option*> adaptive,
+                                     std::initializer_list<const CLI::Option*> either) {
+  const auto first_given = [](std::initializer_list<const CLI::Option*> opts) -> const CLI::Option* {
     for (const auto* o : opts)
       if (o->count() > 0) return o;
     return nullptr;
   };
   const bool none = cl.values.empty() && cl.schedule.empty();
-  for (const auto list : {decay, adaptive, either})
+  for (const auto list : {{decay_steps}, decay, adaptive, either})
     if (const auto* o = first_given(list); o != nullptr && none && !cl.adaptive)
       throw UserError(fmt::format("{} needs a curriculum (--cl-values or --cl-schedule)", o->get_name()));
-  if (const auto* o = first_given(decay); o != nullptr && cl.adaptive)
+  if (const auto* o = decay_steps->count() > 0 ? decay_steps : first_given(decay); o != nullptr && cl.adaptive)
     throw UserError(fmt::format("{} does not apply to --cl-adaptive, which has no decay steps or decay function",
                                 o->get_name()));
   if (const auto* o = first_given(adaptive); o != nullptr && !cl.adaptive)
     throw UserError(fmt::format("{} applies only with --cl-adaptive", o->get_name()));
-  const auto* steps = *decay.begin();
-  if (steps->count() > 0 && !cl.schedule.empty())
+  if (decay_steps->count() > 0 && !cl.schedule.empty())
     throw UserError(fmt::format("{} does not apply to --cl-schedule, whose stages give their own (VALUES@T)",
-                                steps->get_name()));
+                                decay_steps->get_name()));
 }
 
 }  // namespace
@@ -122,7 +122,7 @@ void add_train(CLI::App& root, Runner& run) {
       if (clmin->count()) c.curriculum.adaptive_params.min_step = f->cl.adaptive_params.min_step;
       if (clmax->count()) c.curriculum.adaptive_params.max_step = f->cl.adaptive_params.max_step;
       if (clfl->count()) c.curriculum.adaptive_params.floor = f->cl.adaptive_params.floor;
-      reject_ignored_curriculum_flags(c.curriculum, {cld, clf, clk}, {clmin, clmax, clfl}, {clz, cla});
+      reject_ignored_curriculum_flags(c.curriculum, cld, {clf, clk}, {clmin, clmax, clfl}, {clz, cla});
       if (dir.empty()) dir = fmt::format("runs/{}link_seed{}", c.model.links, c.seed);
       TrainOptions opt;
       opt.quiet = f->quiet;

@@ -28,7 +28,12 @@ def row(out, name):
 
 
 def main():
-    d = tempfile.mkdtemp()
+    with tempfile.TemporaryDirectory() as d:
+        check(d)
+    print("arms.py: paired table, filter and refusals as worked out by hand")
+
+
+def check(d):
     # Reference a: 1000, 2000, 3000, all successful. Arm b: 1100, 1900, and a failure at its
     # budget 3300. Differences b - a: +100, -100, +300 -> mean 100, sample sd
     # sqrt((0² + 200² + 200²) / 2) = 200, SE 200/√3 = 115.47; reference mean 2000 -> +5.0 ± 5.8 %.
@@ -52,7 +57,6 @@ def main():
     assert code != 0 and "no column 'nope'" in out, out
     code, out = arms("--arm", "a", f"{d}/a.csv", "--ref", "c")
     assert code != 0 and "no such arm" in out, out
-    print("arms.py: paired table, filter and refusals as worked out by hand")
 
 
 if __name__ == "__main__":
