@@ -8,10 +8,20 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
-# Vector units of the build machine (AVX2/FMA here) for Eigen's network and batch loops.
-option(NLINKRL_NATIVE "compile for the build machine's CPU (-march=native)" ON)
+# A training is a function of its config and seed on every machine: its arithmetic runs in
+# code whose order of operations is ours (util/fixed_math, util/fixed_dense, the env), never
+# contracted into fused multiply-adds. The default build is portable (the compiler's x86-64
+# baseline). NLINKRL_ISA names a fixed instruction-set level for speed (x86-64-v3: AVX2);
+# trainings are bit-identical to the portable build's (tests/test_determinism.cpp's golden rows
+# hold for both). -march=native (NLINKRL_NATIVE) is for benchmarks of one machine only.
+set(NLINKRL_ISA "" CACHE STRING "instruction-set level, e.g. x86-64-v3 (empty: the compiler's default)")
+option(NLINKRL_NATIVE "compile for the build machine's CPU (-march=native); results stay bit-identical but the build runs only on CPUs like this one" OFF)
+add_compile_options(-ffp-contract=off)
 if(NLINKRL_NATIVE)
+  message(WARNING "NLINKRL_NATIVE: the binary runs only on CPUs with this machine's instruction set")
   add_compile_options(-march=native)
+elseif(NLINKRL_ISA)
+  add_compile_options(-march=${NLINKRL_ISA})
 endif()
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
@@ -38,8 +48,6 @@ file(GLOB_RECURSE NLINKRL_CORE_SOURCES CONFIGURE_DEPENDS
 add_library(nlinkrl_core STATIC ${NLINKRL_CORE_SOURCES})
 target_include_directories(nlinkrl_core PUBLIC include)
 target_compile_options(nlinkrl_core PRIVATE ${NLINKRL_WARNINGS})
-# Bit-identical batches: never contract a*b+c differently in vector and scalar loops.
-target_compile_options(nlinkrl_core PRIVATE -ffp-contract=off)
 target_link_libraries(nlinkrl_core PUBLIC Eigen3::Eigen fmt::fmt tomlplusplus::tomlplusplus
   nlohmann_json::nlohmann_json)
 

@@ -4,9 +4,11 @@
 
 #include <catch2/catch.hpp>
 
+#include "nlinkrl/rl/action_head.hpp"
 #include "nlinkrl/rl/actor_critic.hpp"
 #include "nlinkrl/rl/ppo.hpp"
 #include "nlinkrl/rl/rollout_buffer.hpp"
+#include "nlinkrl/util/random.hpp"
 
 using namespace nlinkrl;
 
@@ -165,5 +167,50 @@ TEST_CASE("actor-critic: Eigen inference equals the LibTorch path; Gaussian log-
     // Hidden weights are orthogonal with gain sqrt(2): W W^T = 2 I (rows <= cols for layer 2).
     const auto w = ac.weight(ac.actor_layers()[1]);
     CHECK(torch::allclose(torch::matmul(w, w.t()), 2 * torch::eye(64), 1e-4, 1e-4));
+    // The first layer (64 x 4) has orthonormal columns times sqrt(2); the output row has norm 0.01.
+    const auto w0 = ac.weight(ac.actor_layers()[0]);
+    CHECK(torch::allclose(torch::matmul(w0.t(), w0), 2 * torch::eye(4), 1e-5, 1e-5));
+    CHECK(ac.weight(ac.actor_layers()[2]).norm().item<double>() == Approx(0.01).epsilon(1e-5));
+  }
+}
+
+TEST_CASE("the log-probability recorded while sampling is the one the update recomputes", "[rl][policy]") {
+  for (bool discrete : {false, true}) {
+    INFO("discrete = " << discrete);
+    ActorCritic ac(6, 64, discrete, -0.2, 5);
+    const int B = 64;
+    std::mt19937_64 rng(9);
+    std::normal_distribution<float> n(0.0f, 1.0f);
+    Eigen::MatrixXf obs(6, B), out;
+    std::vector<float> act(B), logp(B), adv(B), ret(B);
+    for (int i = 0; i < obs.size(); ++i) obs.data()[i] = 0.3f * n(rng);
+    // One column at a time, as the rollout of one copy samples; the update sees all B at once.
+    for (int j = 0; j < B; ++j) {
+      const Eigen::MatrixXf column = obs.col(j);
+      ac.actor_forward(column, out);
+      if (discrete) {
+        const TwoWayHead head(out(0, 0), out(1, 0));
+        const int a = head.sample(uniform01(rng));
+        act[j] = static_cast<float>(a);
+        logp[j] = head.log_prob(a);
+      } else {
+        const GaussianHead head(ac.log_std());
+        act[j] = head.sample(out(0, 0), standard_normal(rng));
+        logp[j] = head.log_prob(head.z(act[j], out(0, 0)));
+      }
+      adv[j] = n(rng);
+      ret[j] = n(rng);
+    }
+    PpoConfig c;
+    Eigen::VectorXf grad;
+    const auto same = ppo_gradient(ac, obs, act.data(), logp.data(), adv.data(), ret.data(), c, grad);
+    CHECK(same.approx_kl == 0.0);  // every ratio exactly 1
+    CHECK(same.clip_fraction == 0.0);
+    CHECK(grad.norm() > 1e-4);  // guard: a real update
+    // Guard: one recorded log-probability off by a float ulp changes the gradient's bits.
+    const Eigen::VectorXf grad_same = grad;
+    logp[0] = std::nextafter(logp[0], 0.0f);
+    ppo_gradient(ac, obs, act.data(), logp.data(), adv.data(), ret.data(), c, grad);
+    CHECK(grad != grad_same);
   }
 }

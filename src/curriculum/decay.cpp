@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/fixed_math.hpp"
 
 namespace nlinkrl {
 
@@ -35,7 +36,7 @@ double decay_value(DecayFunction f, double tau, double factor) {
   if (tau <= 0.0) return 1.0;  // before the stage starts (t < 0): the stage's own values
   switch (f) {
     case DecayFunction::linear: return 1.0 - tau;
-    case DecayFunction::exponential: return std::pow(factor, tau);
+    case DecayFunction::exponential: return fixed::pow(factor, tau);  // libm's pow varies by CPU
     case DecayFunction::quadratic: return 1.0 - tau * tau;
     case DecayFunction::sqrt: return 1.0 - std::sqrt(tau);
     case DecayFunction::discrete: return 1.0;

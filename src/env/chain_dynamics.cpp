@@ -5,6 +5,8 @@
 #include <cstring>
 #include <type_traits>
 
+#include "nlinkrl/util/fixed_math.hpp"
+
 namespace nlinkrl {
 namespace {
 
@@ -17,51 +19,11 @@ typedef long long LaneBits __attribute__((vector_size(kLanes * sizeof(double))))
 
 constexpr long long kAbsMask = 0x7fffffffffffffff;  // all bits but the sign
 
-// sin and cos of every lane, within 0.8 ulp of the exact values (libm's are within 0.52) for
-// |x| < kSinCosRange; outside (or not finite) the caller falls back to libm.
-constexpr double kSinCosRange = 65536.0;
+// sin and cos of every lane: util/fixed_math.hpp's kernel, the same bits in every lane and on
+// every machine; outside its range (or not finite) the caller falls back to libm.
+using fixed::kSinCosRange;
 inline void sincos_lanes(Lanes x, Lanes& sin_x, Lanes& cos_x) {
-  // x = q pi/2 + r with the integer q = round(2x/pi), |r| <= pi/4 (plus rounding): adding
-  // 1.5 * 2^52 rounds to an integer and leaves q mod 4 in the low bits of the mantissa.
-  constexpr double kShift = 6755399441055744.0;
-  constexpr double kTwoOverPi = 6.36619772367581382433e-01;
-  // pi/2 split in parts of 33 bits (fdlibm's pio2_1, pio2_2, pio2_3) and the rest, so that
-  // q * part is exact for |q| < 2^20.
-  constexpr double kPio2_1 = 1.57079632673412561417e+00;
-  constexpr double kPio2_2 = 6.07710050630396597660e-11;
-  constexpr double kPio2_3 = 2.02226624871116645580e-21;
-  constexpr double kPio2_3t = 8.47842766036889956997e-32;
-  const Lanes t = x * kTwoOverPi + kShift;
-  const Lanes q = t - kShift;
-  const LaneBits quadrant = (LaneBits)t;
-  // r as the unevaluated sum hi + lo (Cody-Waite).
-  const Lanes r1 = x - q * kPio2_1;  // exact
-  const Lanes p2 = q * kPio2_2;      // exact
-  const Lanes r2 = r1 - p2;
-  const Lanes e = ((r1 - r2) - p2) - (q * kPio2_3 + q * kPio2_3t);
-  const Lanes hi = r2 + e, lo = (r2 - hi) + e;
-  // Minimax polynomials on [-pi/4, pi/4] with the first-order correction for lo
-  // (fdlibm's __kernel_sin and __kernel_cos, as in FreeBSD's k_sin.c and k_cos.c).
-  constexpr double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
-                   S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
-                   S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
-  constexpr double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
-                   C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
-                   C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
-  const Lanes z = hi * hi, w = z * z, v = z * hi;
-  const Lanes ps = (S2 + z * (S3 + z * S4)) + z * w * (S5 + z * S6);
-  const Lanes s = hi - ((z * (0.5 * lo - v * ps) - lo) - v * S1);
-  const Lanes pc = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
-  const Lanes hz = 0.5 * z, one_hz = 1.0 - hz;
-  const Lanes c = one_hz + (((1.0 - one_hz) - hz) + (z * pc - hi * lo));
-  // By quadrant q mod 4: sin x = s, c, -s, -c and cos x = c, -s, -c, s.
-  // (Plain bit operations: SSE2 has no 64-bit integer compare or blend.)
-  const LaneBits swap = -(quadrant & 1);  // all ones for odd q
-  const LaneBits sin_sign = (quadrant & 2) << 62;
-  const LaneBits cos_sign = ((quadrant + 1) & 2) << 62;
-  const LaneBits sb = (LaneBits)s, cb = (LaneBits)c;
-  sin_x = (Lanes)(((cb & swap) | (sb & ~swap)) ^ sin_sign);
-  cos_x = (Lanes)(((sb & swap) | (cb & ~swap)) ^ cos_sign);
+  fixed::sincos_reduced<Lanes, LaneBits>(x, sin_x, cos_x);
 }
 
 template <typename V>
@@ -177,7 +139,7 @@ void ChainDynamics::derivative_impl(const double* state, const double* force,
   if (friction) {
     const double eps = model_.options().friction_eps;
     for (int j = 0; j < N; ++j)
-      for (int k = 0; k < K; ++k) tanh_[j * P + k] = std::tanh(col(state, N + 2 + j)[k] / eps);
+      for (int k = 0; k < K; ++k) tanh_[j * P + k] = fixed::tanh(col(state, N + 2 + j)[k] / eps);
   }
 
   // Positions' derivatives are the velocities.

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/random.hpp"
 
 namespace nlinkrl {
 
@@ -168,8 +169,7 @@ void PendulumBatch::step(const double* forces) {
 
 void PendulumBatch::reset(int copy) {
   const double r = model_.task().x_init;
-  std::uniform_real_distribution<double> u(-r, r);
-  for (int i = 0; i < state_.cols(); ++i) state_(copy, i) = u(rng_);
+  for (int i = 0; i < state_.cols(); ++i) state_(copy, i) = uniform(rng_, -r, r);
   episode_steps_[copy] = 0;
   terminated_[copy] = truncated_[copy] = 0;
 }

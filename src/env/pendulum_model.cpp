@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/fixed_math.hpp"
 
 namespace nlinkrl {
 namespace {
@@ -113,7 +114,7 @@ double PendulumModel::tip_x(const double* s) const {
   double theta = 0, x = s[0];
   for (int j = 0; j < n_; ++j) {
     theta += s[1 + j];
-    x -= link_[j].length * std::sin(theta);
+    x -= link_[j].length * fixed::sin(theta);  // the reward's: the same bits on every machine
   }
   return x;
 }

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/fixed_dense.hpp"
 
 namespace nlinkrl {
 
@@ -25,6 +26,12 @@ MlpController::MlpController(std::vector<MlpLayer> layers, MlpHead head) : layer
     throw UserError(fmt::format("MLP head expects {} outputs, the last layer has {}",
                                 head_.kind == MlpHead::Kind::kArgmax ? 2 : 1, outs));
   h_.resize(layers_.size());
+  for (const auto& l : layers_) {
+    std::vector<float> w(static_cast<size_t>(l.weight.size()));
+    for (Eigen::Index i = 0; i < l.weight.rows(); ++i)
+      for (Eigen::Index k = 0; k < l.weight.cols(); ++k) w[i * l.weight.cols() + k] = l.weight(i, k);
+    weights_row_major_.push_back(std::move(w));
+  }
 }
 
 void MlpController::forces(const Eigen::MatrixXd& states, Eigen::VectorXd& forces) {
@@ -40,12 +47,10 @@ void MlpController::forces(const Eigen::MatrixXd& states, Eigen::VectorXd& force
       const auto& l = layers_[i];
       auto& h = h_[i];
       h.resize(l.weight.rows(), n);
-      if (i == 0)
-        h.noalias() = l.weight * x_.middleCols(c0, n);
-      else
-        h.noalias() = l.weight * h_[i - 1];
-      h.colwise() += l.bias;
-      if (i < last) h = h.array().tanh();  // Eigen's vectorised rational tanh
+      const float* in = i == 0 ? x_.data() + c0 * x_.rows() : h_[i - 1].data();
+      fixed::affine(weights_row_major_[i].data(), l.bias.data(), static_cast<int>(l.weight.rows()),
+                    static_cast<int>(l.weight.cols()), in, static_cast<int>(n), h.data());
+      if (i < last) fixed::tanh_in_place(h.data(), static_cast<size_t>(h.size()));
     }
     const auto& out = h_[last];
     if (head_.kind == MlpHead::Kind::kArgmax) {

@@ -1,12 +1,13 @@
 #include "nlinkrl/rl/actor_critic.hpp"
 
 #include <cmath>
-#include <mutex>
+
+#include "nlinkrl/util/fixed_dense.hpp"
+#include "nlinkrl/util/random.hpp"
 
 namespace nlinkrl {
 namespace {
 
-using RowMajorMap = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
 
 std::vector<ActorCritic::Layer> layout(std::int64_t& offset, int in, int hidden, int out) {
   std::vector<ActorCritic::Layer> layers;
@@ -16,6 +17,33 @@ std::vector<ActorCritic::Layer> layout(std::int64_t& offset, int in, int hidden,
     offset += static_cast<std::int64_t>(sizes[i + 1]) * sizes[i] + sizes[i + 1];
   }
   return layers;
+}
+
+// W (rows x cols, row-major) = gain * Q, Q with orthonormal columns (rows >= cols) or rows.
+// Modified Gram-Schmidt, twice over ("twice is enough"), in double: positive R diagonal, as
+// the sign-corrected QR. The Gaussian entries are drawn row by row, as torch draws them.
+void orthogonal_init(std::mt19937_64& rng, std::int64_t rows, std::int64_t cols, double gain, float* W) {
+  std::vector<double> g(static_cast<size_t>(rows * cols));
+  for (double& v : g) v = standard_normal(rng);
+  const bool tall = rows >= cols;
+  const std::int64_t m = tall ? rows : cols, n = tall ? cols : rows;
+  // Vector j (length m): column j of g when tall, else row j.
+  auto at = [&](std::vector<double>& a, std::int64_t j, std::int64_t r) -> double& {
+    return tall ? a[static_cast<size_t>(r * cols + j)] : a[static_cast<size_t>(j * cols + r)];
+  };
+  for (std::int64_t j = 0; j < n; ++j) {
+    for (int pass = 0; pass < 2; ++pass)
+      for (std::int64_t i = 0; i < j; ++i) {
+        double dot = 0;
+        for (std::int64_t r = 0; r < m; ++r) dot += at(g, i, r) * at(g, j, r);
+        for (std::int64_t r = 0; r < m; ++r) at(g, j, r) -= dot * at(g, i, r);
+      }
+    double norm2 = 0;
+    for (std::int64_t r = 0; r < m; ++r) norm2 += at(g, j, r) * at(g, j, r);
+    const double inv = 1.0 / std::sqrt(norm2);
+    for (std::int64_t r = 0; r < m; ++r) at(g, j, r) *= inv;
+  }
+  for (size_t i = 0; i < g.size(); ++i) W[i] = static_cast<float>(gain * g[i]);
 }
 
 }  // namespace
@@ -28,23 +56,20 @@ ActorCritic::ActorCritic(int obs_dim, int hidden, bool discrete, double log_std_
   if (!discrete_) log_std_offset_ = offset++;
   params_ = torch::zeros({offset}, torch::kFloat32);
 
-  // Orthogonal init from LibTorch's generator seeded here: the same seed, the same network.
-  // That generator is global, so trainings in parallel threads (nlinkrl sweep) take turns.
-  static std::mutex global_generator;
-  std::lock_guard<std::mutex> lock(global_generator);
-  torch::manual_seed(seed);
-  torch::NoGradGuard no_grad;
+  // Orthogonal init as torch.nn.init.orthogonal_ (a Gaussian matrix made orthonormal, signs
+  // as those of a QR with a positive diagonal), computed here in fixed order: LibTorch's QR runs
+  // in LAPACK, whose result depends on the BLAS kernel the CPU gets.
+  std::mt19937_64 rng = random_stream(seed, 0);
+  float* p = params_.data_ptr<float>();
   const double sqrt2 = std::sqrt(2.0);
   auto init = [&](const std::vector<Layer>& layers, double out_gain) {
-    for (size_t i = 0; i < layers.size(); ++i) {
-      auto w = torch::empty({layers[i].rows, layers[i].cols});
-      torch::nn::init::orthogonal_(w, i + 1 < layers.size() ? sqrt2 : out_gain);
-      weight(layers[i]).copy_(w);
-    }
+    for (size_t i = 0; i < layers.size(); ++i)
+      orthogonal_init(rng, layers[i].rows, layers[i].cols, i + 1 < layers.size() ? sqrt2 : out_gain,
+                      p + layers[i].offset);
   };
   init(actor_, 0.01);
   init(critic_, 1.0);
-  if (!discrete_) params_[log_std_offset_].fill_(log_std_init);
+  if (!discrete_) p[log_std_offset_] = static_cast<float>(log_std_init);
   params_.set_requires_grad(true);
 }
 
@@ -87,21 +112,28 @@ ActorCritic::Evaluation ActorCritic::evaluate_actions(const torch::Tensor& obs,
 
 void ActorCritic::mlp_eigen(const Eigen::Ref<const Eigen::MatrixXf>& x, const std::vector<Layer>& layers,
                             Eigen::MatrixXf& out) const {
+  mlp_forward(x, layers, h1_, h2_, out);
+}
+
+void ActorCritic::mlp_forward(const Eigen::Ref<const Eigen::MatrixXf>& x, const std::vector<Layer>& layers,
+                              Eigen::MatrixXf& h1, Eigen::MatrixXf& h2, Eigen::MatrixXf& out) const {
   const float* p = params_.data_ptr<float>();
-  auto W = [&](const Layer& l) { return RowMajorMap(p + l.offset, l.rows, l.cols); };
-  auto b = [&](const Layer& l) {
-    return Eigen::Map<const Eigen::VectorXf>(p + l.offset + l.rows * l.cols, l.rows);
+  const int n = static_cast<int>(x.cols());
+  auto layer = [&](const Layer& l, const float* in, Eigen::MatrixXf& y, bool activate) {
+    y.resize(l.rows, n);
+    fixed::affine(p + l.offset, p + l.offset + l.rows * l.cols, static_cast<int>(l.rows),
+                  static_cast<int>(l.cols), in, n, y.data());
+    if (activate) fixed::tanh_in_place(y.data(), static_cast<size_t>(y.size()));
   };
-  // Bias and tanh as two statements: Eigen 3.4 does not vectorise through a colwise
-  // broadcast, and the scalar tanh alone was half of a training's time.
-  h1_.noalias() = W(layers[0]) * x;
-  h1_.colwise() += b(layers[0]);
-  h1_ = h1_.array().tanh();
-  h2_.noalias() = W(layers[1]) * h1_;
-  h2_.colwise() += b(layers[1]);
-  h2_ = h2_.array().tanh();
-  out.noalias() = W(layers[2]) * h2_;
-  out.colwise() += b(layers[2]);
+  // x may be a view with its own column stride: the kernels take contiguous columns.
+  if (x.outerStride() != x.rows()) {
+    x_copy_ = x;
+    layer(layers[0], x_copy_.data(), h1, true);
+  } else {
+    layer(layers[0], x.data(), h1, true);
+  }
+  layer(layers[1], h1.data(), h2, true);
+  layer(layers[2], h2.data(), out, false);
 }
 
 void ActorCritic::actor_forward(const Eigen::Ref<const Eigen::MatrixXf>& obs, Eigen::MatrixXf& out) const {
@@ -114,39 +146,31 @@ void ActorCritic::critic_forward(const Eigen::Ref<const Eigen::MatrixXf>& obs, E
 }
 
 void ActorCritic::forward_train(const Eigen::Ref<const Eigen::MatrixXf>& x, bool actor, Tape& t) const {
-  const auto& layers = actor ? actor_ : critic_;
-  const float* p = params_.data_ptr<float>();
-  auto W = [&](const Layer& l) { return RowMajorMap(p + l.offset, l.rows, l.cols); };
-  auto b = [&](const Layer& l) {
-    return Eigen::Map<const Eigen::VectorXf>(p + l.offset + l.rows * l.cols, l.rows);
-  };
   t.x = x;
-  t.h1.noalias() = W(layers[0]) * x;
-  t.h1.colwise() += b(layers[0]);  // separate from tanh: see mlp_eigen
-  t.h1 = t.h1.array().tanh();
-  t.h2.noalias() = W(layers[1]) * t.h1;
-  t.h2.colwise() += b(layers[1]);
-  t.h2 = t.h2.array().tanh();
-  t.out.noalias() = W(layers[2]) * t.h2;
-  t.out.colwise() += b(layers[2]);
+  mlp_forward(t.x, actor ? actor_ : critic_, t.h1, t.h2, t.out);
 }
 
 void ActorCritic::backward(const Tape& t, bool actor, const Eigen::MatrixXf& d_out, float* grad) const {
-  using RowMajorMut = Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
   const auto& layers = actor ? actor_ : critic_;
   const float* p = params_.data_ptr<float>();
-  auto W = [&](const Layer& l) { return RowMajorMap(p + l.offset, l.rows, l.cols); };
-  auto dW = [&](const Layer& l) { return RowMajorMut(grad + l.offset, l.rows, l.cols); };
-  auto db = [&](const Layer& l) { return Eigen::Map<Eigen::VectorXf>(grad + l.offset + l.rows * l.cols, l.rows); };
+  const int n = static_cast<int>(d_out.cols());
   // out = W3 h2 + b3;  h2 = tanh(W2 h1 + b2);  h1 = tanh(W1 x + b1);  tanh' = 1 - tanh^2
-  dW(layers[2]).noalias() += d_out * t.h2.transpose();
-  db(layers[2]) += d_out.rowwise().sum();
-  Eigen::MatrixXf dz2 = (W(layers[2]).transpose() * d_out).array() * (1.0f - t.h2.array().square());
-  dW(layers[1]).noalias() += dz2 * t.h1.transpose();
-  db(layers[1]) += dz2.rowwise().sum();
-  Eigen::MatrixXf dz1 = (W(layers[1]).transpose() * dz2).array() * (1.0f - t.h1.array().square());
-  dW(layers[0]).noalias() += dz1 * t.x.transpose();
-  db(layers[0]) += dz1.rowwise().sum();
+  auto weights_and_bias = [&](const Layer& l, const float* d, const Eigen::MatrixXf& input) {
+    fixed::add_outer(d, static_cast<int>(l.rows), input.data(), static_cast<int>(l.cols), n, grad + l.offset);
+    fixed::add_row_sums(d, static_cast<int>(l.rows), n, grad + l.offset + l.rows * l.cols);
+  };
+  auto through = [&](const Layer& l, const float* d, const Eigen::MatrixXf& h, Eigen::MatrixXf& dz) {
+    dz.resize(l.cols, n);
+    fixed::transposed_product(p + l.offset, static_cast<int>(l.rows), static_cast<int>(l.cols), d, n, dz.data());
+    float* z = dz.data();
+    const float* hv = h.data();
+    for (Eigen::Index i = 0; i < dz.size(); ++i) z[i] *= 1.0f - hv[i] * hv[i];
+  };
+  weights_and_bias(layers[2], d_out.data(), t.h2);
+  through(layers[2], d_out.data(), t.h2, dz2_);
+  weights_and_bias(layers[1], dz2_.data(), t.h1);
+  through(layers[1], dz2_.data(), t.h1, dz1_);
+  weights_and_bias(layers[0], dz1_.data(), t.x);
 }
 
 float ActorCritic::log_std() const {

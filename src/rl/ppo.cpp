@@ -3,6 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <vector>
+
+#include "nlinkrl/rl/action_head.hpp"
+#include "nlinkrl/util/fixed_dense.hpp"
+#include "nlinkrl/util/fixed_math.hpp"
+#include "nlinkrl/util/random.hpp"
 
 namespace nlinkrl {
 
@@ -27,26 +33,32 @@ FlatAdam::FlatAdam(std::int64_t size, double lr, double eps)
 
 void FlatAdam::step(float* params, const float* grad) {
   const Eigen::Index n = m_.size();
-  Eigen::Map<Eigen::VectorXf> p(params, n);
-  Eigen::Map<const Eigen::VectorXf> g(grad, n);
   ++t_;
-  m_ = beta1_ * m_ + (1.0f - beta1_) * g;
-  v_ = beta2_ * v_ + (1.0f - beta2_) * g.cwiseProduct(g);
-  const float bias1 = 1.0f - std::pow(beta1_, static_cast<float>(t_));
-  const float bias2 = 1.0f - std::pow(beta2_, static_cast<float>(t_));
-  // As torch.optim.Adam: p -= lr / bias1 * m / (sqrt(v) / sqrt(bias2) + eps)
-  p.array() -= (lr_ / bias1) * m_.array() / (v_.array().sqrt() / std::sqrt(bias2) + eps_);
+  const float bias1 = static_cast<float>(1.0 - fixed::pow(beta1_, static_cast<double>(t_)));
+  const float bias2 = static_cast<float>(1.0 - fixed::pow(beta2_, static_cast<double>(t_)));
+  const float step = lr_ / bias1, root_bias2 = std::sqrt(bias2);
+  float* m = m_.data();
+  float* v = v_.data();
+  // As torch.optim.Adam: p -= lr / bias1 * m / (sqrt(v) / sqrt(bias2) + eps), element by element.
+  for (Eigen::Index i = 0; i < n; ++i) {
+    m[i] = beta1_ * m[i] + (1.0f - beta1_) * grad[i];
+    v[i] = beta2_ * v[i] + (1.0f - beta2_) * (grad[i] * grad[i]);
+    params[i] -= step * m[i] / (std::sqrt(v[i]) / root_bias2 + eps_);
+  }
 }
 
 namespace {
 
 // Advantages normalised per minibatch as SB3: (A - mean) / (unbiased std + 1e-8).
-Eigen::ArrayXf normalised(const float* adv, int b, bool normalise) {
-  Eigen::ArrayXf a = Eigen::Map<const Eigen::ArrayXf>(adv, b);
+std::vector<float> normalised(const float* adv, int b, bool normalise) {
+  std::vector<float> a(adv, adv + b);
   if (!normalise || b < 2) return a;
-  const float mean = a.mean();
-  const float sd = std::sqrt((a - mean).square().sum() / static_cast<float>(b - 1));
-  return (a - mean) / (sd + 1e-8f);
+  const float mean = static_cast<float>(fixed::sum(adv, b) / b);
+  double ss = 0;
+  for (int i = 0; i < b; ++i) ss += static_cast<double>((a[i] - mean) * (a[i] - mean));
+  const float sd = static_cast<float>(std::sqrt(ss / (b - 1)));
+  for (float& x : a) x = (x - mean) / (sd + 1e-8f);
+  return a;
 }
 
 }  // namespace
@@ -57,73 +69,70 @@ PpoLosses ppo_gradient(const ActorCritic& policy, const Eigen::Ref<const Eigen::
   const int B = static_cast<int>(obs.cols());
   const float inv_b = 1.0f / static_cast<float>(B);
   const float eps = static_cast<float>(c.clip_range);
-  const float log_sqrt_2pi = 0.5f * std::log(2.0f * static_cast<float>(M_PI));
+  const float ent = static_cast<float>(c.ent_coef);
   ActorCritic::Tape actor, critic;
   policy.forward_train(obs, true, actor);
   policy.forward_train(obs, false, critic);
-  const Eigen::ArrayXf adv = normalised(advantages, B, c.normalize_advantage);
+  const std::vector<float> adv = normalised(advantages, B, c.normalize_advantage);
   grad.setZero(policy.params().numel());
 
   // Policy: L_pg = -mean(min(A r, A clip(r))), r = exp(log pi - log pi_old). Where the
   // unclipped term is the minimum, dL/dlog pi = -A r / B; elsewhere the clip makes it 0.
-  Eigen::ArrayXf log_prob(B), entropy(B);
-  Eigen::MatrixXf d_out(policy.actor_outputs(), B);
   const bool discrete = policy.discrete();
-  const float s = policy.log_std(), sigma = std::exp(s);
-  Eigen::ArrayXf z(B), p1(B);
-  for (int i = 0; i < B; ++i) {
-    if (discrete) {
-      const float l0 = actor.out(0, i), l1 = actor.out(1, i), mx = std::max(l0, l1);
-      const float lse = mx + std::log(std::exp(l0 - mx) + std::exp(l1 - mx));
-      p1[i] = std::exp(l1 - lse);
-      log_prob[i] = (actions[i] > 0.5f ? l1 : l0) - lse;
-      const float p0 = 1.0f - p1[i];
-      entropy[i] = -(p0 * (l0 - lse) + p1[i] * (l1 - lse));
-    } else {
-      z[i] = (actions[i] - actor.out(0, i)) / sigma;
-      log_prob[i] = -0.5f * z[i] * z[i] - s - log_sqrt_2pi;
-      entropy[i] = 0.5f + log_sqrt_2pi + s;
-    }
-  }
-  const Eigen::ArrayXf old = Eigen::Map<const Eigen::ArrayXf>(old_log_prob, B);
-  const Eigen::ArrayXf ratio = (log_prob - old).exp();
-  const Eigen::ArrayXf clipped = ratio.min(1.0f + eps).max(1.0f - eps);
-  const Eigen::ArrayXf s1 = adv * ratio, s2 = adv * clipped;
-  const Eigen::ArrayXf g_logp = (s1 <= s2).select(-adv * ratio * inv_b, 0.0f);
-  const float ent = static_cast<float>(c.ent_coef);
+  const GaussianHead gauss(policy.log_std());
+  Eigen::MatrixXf d_out(policy.actor_outputs(), B);
+  double sum_pg = 0, sum_ent = 0, sum_kl = 0, sum_clip = 0, sum_vf = 0;
   float d_log_std = 0;
   for (int i = 0; i < B; ++i) {
+    float log_prob, entropy, z = 0;
+    const int a = actions[i] > 0.5f ? 1 : 0;
     if (discrete) {
-      // dlog pi(a)/dl_j = [j = a] - p_j;  dH/dl_j = -p_j (log p_j + H); L_ent = -mean H.
-      const float p[2] = {1.0f - p1[i], p1[i]};
-      const int a = actions[i] > 0.5f ? 1 : 0;
-      for (int j = 0; j < 2; ++j) {
-        const float dH = -p[j] * (std::log(std::max(p[j], 1e-30f)) + entropy[i]);
-        d_out(j, i) = g_logp[i] * ((j == a ? 1.0f : 0.0f) - p[j]) - ent * inv_b * dH;
-      }
+      const TwoWayHead head(actor.out(0, i), actor.out(1, i));
+      log_prob = head.log_prob(a);
+      entropy = head.entropy();
     } else {
-      // dlog pi/dmu = z / sigma;  dlog pi/ds = z^2 - 1;  dH/ds = 1.
-      d_out(0, i) = g_logp[i] * z[i] / sigma;
-      d_log_std += g_logp[i] * (z[i] * z[i] - 1.0f);
+      z = gauss.z(actions[i], actor.out(0, i));
+      log_prob = gauss.log_prob(z);
+      entropy = gauss.entropy();
     }
+    const float log_ratio = log_prob - old_log_prob[i];
+    const float ratio = static_cast<float>(fixed::exp(log_ratio));
+    const float clipped = std::max(1.0f - eps, std::min(ratio, 1.0f + eps));
+    const float s1 = adv[i] * ratio, s2 = adv[i] * clipped;
+    const float g_logp = s1 <= s2 ? -adv[i] * ratio * inv_b : 0.0f;
+    if (discrete) {
+      const TwoWayHead head(actor.out(0, i), actor.out(1, i));
+      for (int j = 0; j < 2; ++j)  // L_ent = -mean H
+        d_out(j, i) = g_logp * head.dlogp_dlogit(a, j) - ent * inv_b * head.dentropy_dlogit(j);
+    } else {
+      d_out(0, i) = g_logp * gauss.dlogp_dmean(z);
+      d_log_std += g_logp * GaussianHead::dlogp_dlog_std(z);
+    }
+    sum_pg += std::min(s1, s2);
+    sum_ent += entropy;
+    sum_kl += (ratio - 1.0f) - log_ratio;
+    sum_clip += std::abs(ratio - 1.0f) > eps ? 1.0 : 0.0;
   }
   if (!discrete) grad[policy.log_std_offset()] = d_log_std - ent;
   policy.backward(actor, true, d_out, grad.data());
 
   // Value: L_v = mean((R - V)^2), weighted by vf_coef.
-  const Eigen::ArrayXf ret = Eigen::Map<const Eigen::ArrayXf>(returns, B);
-  const Eigen::ArrayXf v = critic.out.row(0).transpose().array();
-  Eigen::MatrixXf d_v = (-2.0f * static_cast<float>(c.vf_coef) * inv_b * (ret - v)).matrix().transpose();
+  Eigen::MatrixXf d_v(1, B);
+  const float dv_scale = -2.0f * static_cast<float>(c.vf_coef) * inv_b;
+  for (int i = 0; i < B; ++i) {
+    const float err = returns[i] - critic.out(0, i);
+    d_v(0, i) = dv_scale * err;
+    sum_vf += static_cast<double>(err * err);
+  }
   policy.backward(critic, false, d_v, grad.data());
 
   PpoLosses out;
-  out.policy_loss = -(s1.min(s2)).mean();
-  out.value_loss = (ret - v).square().mean();
-  out.entropy = entropy.mean();
+  out.policy_loss = -sum_pg / B;
+  out.value_loss = sum_vf / B;
+  out.entropy = sum_ent / B;
   out.loss = out.policy_loss - c.ent_coef * out.entropy + c.vf_coef * out.value_loss;
-  const Eigen::ArrayXf log_ratio = log_prob - old;
-  out.approx_kl = ((ratio - 1.0f) - log_ratio).mean();
-  out.clip_fraction = ((ratio - 1.0f).abs() > eps).cast<float>().mean();
+  out.approx_kl = sum_kl / B;
+  out.clip_fraction = sum_clip / B;
   return out;
 }
 
@@ -168,8 +177,7 @@ PpoLosses Ppo::update(const RolloutBuffer& buffer, std::mt19937_64& rng) {
     std::iota(order.begin(), order.end(), 0);
     // Fisher-Yates with our own generator: the order is part of the resumable state.
     for (int i = n - 1; i > 0; --i) {
-      std::uniform_int_distribution<int> pick(0, i);
-      std::swap(order[i], order[pick(rng)]);
+      std::swap(order[i], order[uniform_index(rng, static_cast<std::uint64_t>(i) + 1)]);
     }
     double pg = 0, vf = 0, ent = 0, kl = 0, clip = 0;
     int batches = 0;
@@ -195,9 +203,14 @@ PpoLosses Ppo::update(const RolloutBuffer& buffer, std::mt19937_64& rng) {
               : ppo_gradient(policy_, mb_obs_, mb_act_.data(), mb_old_.data(), mb_adv_.data(),
                              mb_ret_.data(), c_, grad_);
       // clip_grad_norm_: scale by max_norm / (||g|| + 1e-6) when that is below 1.
-      const double norm = grad_.norm();
+      double norm2 = 0;  // in index order: Eigen's norm() sums in packets of the CPU's width
+      for (Eigen::Index i = 0; i < grad_.size(); ++i) norm2 += static_cast<double>(grad_[i]) * grad_[i];
+      const double norm = std::sqrt(norm2);
       const double coef = c_.max_grad_norm / (norm + 1e-6);
-      if (coef < 1.0) grad_ *= static_cast<float>(coef);
+      if (coef < 1.0) {
+        const float scale = static_cast<float>(coef);
+        for (Eigen::Index i = 0; i < grad_.size(); ++i) grad_[i] *= scale;
+      }
       adam_.step(params, grad_.data());
       pg += l.policy_loss;
       vf += l.value_loss;

@@ -19,13 +19,16 @@
 #include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/io/checkpoint_manager.hpp"
 #include "nlinkrl/io/policy_file.hpp"
+#include "nlinkrl/rl/action_head.hpp"
 #include "nlinkrl/rl/actor_controller.hpp"
 #include "nlinkrl/rl/actor_critic.hpp"
 #include "nlinkrl/rl/ppo.hpp"
 #include "nlinkrl/rl/rollout_buffer.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/fixed_math.hpp"
 #include "nlinkrl/util/parse.hpp"
+#include "nlinkrl/util/random.hpp"
 
 namespace nlinkrl {
 namespace fs = std::filesystem;
@@ -48,13 +51,6 @@ std::unique_ptr<CurriculumPolicy> make_curriculum(const CurriculumConfig& c, int
 
 namespace {
 
-// Independent, reproducible random streams derived from the run's seed.
-std::mt19937_64 stream(std::uint64_t seed, std::uint64_t id) {
-  std::seed_seq seq{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32),
-                    static_cast<std::uint32_t>(id)};
-  return std::mt19937_64(seq);
-}
-
 template <class Rng>
 std::string rng_text(const Rng& r) {
   std::ostringstream s;
@@ -67,13 +63,6 @@ void rng_restore(Rng& r, const std::string& text) {
   std::istringstream s(text);
   s >> r;
   if (!s) throw UserError("resume state: corrupt random-generator state");
-}
-
-// Standard normal by Box-Muller with no cached second value: the generator is the whole state.
-float standard_normal(std::mt19937_64& rng) {
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  const double u1 = 1.0 - u(rng), u2 = u(rng);  // u1 in (0, 1]
-  return static_cast<float>(std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2));
 }
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -109,7 +98,7 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
   Ppo ppo(policy, ppo_cfg);
   RolloutBuffer buffer(n_steps, K, D, 1);
   auto curriculum = make_curriculum(config.curriculum, model.links());
-  std::mt19937_64 rng_policy = stream(config.seed, 1), rng_shuffle = stream(config.seed, 2);
+  std::mt19937_64 rng_policy = random_stream(config.seed, 1), rng_shuffle = random_stream(config.seed, 2);
   CheckpointManager checkpoints(run_dir, config.keep_checkpoints);
   const std::string action_name = config.discrete() ? "discrete" : "continuous";
 
@@ -224,23 +213,18 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
       policy.actor_forward(obs, out);
       policy.critic_forward(obs, values);
       float* act = buffer.action_row();
+      const GaussianHead gauss(policy.log_std());
       for (int k = 0; k < K; ++k) {
         if (policy.discrete()) {
-          // P(a = 1) = sigmoid(l1 - l0); a = 1 pushes with +f_cart.
-          const float l0 = out(0, k), l1 = out(1, k);
-          const float mx = std::max(l0, l1);
-          const float lse = mx + std::log(std::exp(l0 - mx) + std::exp(l1 - mx));
-          std::uniform_real_distribution<double> u(0.0, 1.0);
-          const int a = u(rng_policy) < std::exp(l1 - lse) ? 1 : 0;
+          const TwoWayHead head(out(0, k), out(1, k));
+          const int a = head.sample(uniform01(rng_policy));
           act[k] = static_cast<float>(a);
-          log_probs[k] = (a == 1 ? l1 : l0) - lse;
+          log_probs[k] = head.log_prob(a);
           forces[k] = a == 1 ? f_max : -f_max;
         } else {
-          const float mean = out(0, k), log_std = policy.log_std();
-          const float a = mean + std::exp(log_std) * standard_normal(rng_policy);
-          const float z = (a - mean) * std::exp(-log_std);
+          const float a = gauss.sample(out(0, k), standard_normal(rng_policy));
           act[k] = a;  // the buffer keeps the unclipped sample; only the env sees the clip
-          log_probs[k] = -0.5f * z * z - log_std - 0.5f * static_cast<float>(std::log(2.0 * M_PI));
+          log_probs[k] = gauss.log_prob(gauss.z(a, out(0, k)));
           forces[k] = std::clamp(static_cast<double>(a), -1.0, 1.0) * f_max;
         }
       }
@@ -294,7 +278,7 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
     progress_rows.push_back(fmt::format(
         "{},{},{:.6f},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6f},{},{},{},{:.3f},{:.0f}",
         st.rollouts, st.timesteps, mean_reward, losses.loss, losses.policy_loss, losses.value_loss,
-        losses.entropy, losses.approx_kl, losses.clip_fraction, std::exp(policy.log_std()), level,
+        losses.entropy, losses.approx_kl, losses.clip_fraction, fixed::exp(policy.log_std()), level,
         curriculum ? score.value() : 0.0,
         // An evaluation stopped at its first failed test leaves eval_passed empty: it is not
         // known how many would have passed (eval_pass says 0).
@@ -310,7 +294,7 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
                                                  last_eval.tests, last_eval.stopped_early ? ", stopped early" : "");
       fmt::print("t {:>7} | reward {:.3f} | loss {:.4g} (pg {:.3g} vf {:.3g}) | std {:.3f}{} | {:.0f} steps/s{}\n",
                  st.timesteps, mean_reward, losses.loss, losses.policy_loss, losses.value_loss,
-                 std::exp(policy.log_std()), curriculum ? fmt::format(" | cl {:.3f}", level) : "", rate,
+                 fixed::exp(policy.log_std()), curriculum ? fmt::format(" | cl {:.3f}", level) : "", rate,
                  eval_text);
       std::fflush(stdout);
     }

@@ -1,8 +1,9 @@
 // The fast forward of our own policy files: a tanh MLP (or a single linear layer) in float,
-// batch as columns, with Eigen. LibTorch's per-op overhead and the generic OpenBLAS kernel it
+// batch as columns, in util/fixed_dense's order (the trainer's own: a policy file evaluates
+// here exactly as the live network did in its training's evaluations, on every machine). LibTorch's per-op overhead and the generic OpenBLAS kernel it
 // gets on this CPU made the TorchScript forward the zone's bottleneck; this computes the same
 // function as actor_module() / lqr_module() (same float inputs, float weights; only the
-// summation order and tanh's last bits differ).
+// summation order and tanh's last bits differ from LibTorch's).
 #pragma once
 
 #include <vector>
@@ -43,6 +44,7 @@ class MlpController : public Controller {
   MlpHead head_;
   Eigen::MatrixXf x_;            // D x B inputs
   std::vector<Eigen::MatrixXf> h_;  // per layer, out x block
+  std::vector<std::vector<float>> weights_row_major_;  // the kernels' layout
 };
 
 }  // namespace nlinkrl

@@ -1,4 +1,5 @@
-// Separate actor and critic MLPs (2 x hidden, tanh), orthogonal init as in Stable-Baselines3:
+// Separate actor and critic MLPs (2 x hidden, tanh), orthogonal init as in Stable-Baselines3
+// (computed in fixed order, as are the forward and backward: util/fixed_dense.hpp):
 // gain sqrt(2) on hidden layers, 0.01 on the actor's output, 1 on the critic's. Continuous:
 // diagonal Gaussian with a state-independent log-std; discrete: two-way categorical (-f, +f).
 //
@@ -62,13 +63,16 @@ class ActorCritic {
   torch::Tensor mlp(const torch::Tensor& x, const std::vector<Layer>& layers) const;
   void mlp_eigen(const Eigen::Ref<const Eigen::MatrixXf>& x, const std::vector<Layer>& layers,
                  Eigen::MatrixXf& out) const;
+  // The forward in util/fixed_dense's order: the same bits for a column alone or in a batch.
+  void mlp_forward(const Eigen::Ref<const Eigen::MatrixXf>& x, const std::vector<Layer>& layers,
+                   Eigen::MatrixXf& h1, Eigen::MatrixXf& h2, Eigen::MatrixXf& out) const;
 
   int obs_dim_, hidden_;
   bool discrete_;
   std::vector<Layer> actor_, critic_;
   std::int64_t log_std_offset_ = -1;
   torch::Tensor params_;
-  mutable Eigen::MatrixXf h1_, h2_, value_out_;  // inference scratch
+  mutable Eigen::MatrixXf h1_, h2_, value_out_, x_copy_, dz1_, dz2_;  // scratch
 };
 
 }  // namespace nlinkrl

@@ -1,0 +1,31 @@
+// The dense layers of the networks in a summation order fixed here, not by a BLAS kernel, an
+// Eigen packet width or the batch size: each output is the same bits whichever path computes
+// it, on every machine, and a forward of one column equals the same column of a batch (so
+// the log-probability recorded while sampling is the one the update recomputes).
+// Matrices: W row-major rows x cols (LibTorch's [out, in] layout); batches column-major, one
+// column per sample (x: cols x n, y: rows x n).
+#pragma once
+
+#include <cstddef>
+
+namespace nlinkrl::fixed {
+
+// y(i, j) = b(i) + t(i, j), where t sums W(i, k) x(k, j) in eight partial sums
+// p_l = sum over k = l mod 8, in ascending k, then ((p0 + p1) + (p2 + p3)) + ((p4 + p5) + (p6 + p7)).
+void affine(const float* W, const float* b, int rows, int cols, const float* x, int n, float* y);
+
+// v = tanh(v) element-wise (fixed::tanh).
+void tanh_in_place(float* v, std::size_t size);
+
+// The backward pieces, every sum in ascending order of its index:
+// dW(i, k) += sum_j d(i, j) x(k, j)          (d: rows x n, x: cols x n)
+void add_outer(const float* d, int rows, const float* x, int cols, int n, float* dW);
+// db(i) += sum_j d(i, j)
+void add_row_sums(const float* d, int rows, int n, float* db);
+// out(k, j) = sum_i W(i, k) d(i, j)          (out: cols x n)
+void transposed_product(const float* W, int rows, int cols, const float* d, int n, float* out);
+
+// sum of v[0..size) in ascending order, in double.
+double sum(const float* v, std::size_t size);
+
+}  // namespace nlinkrl::fixed

@@ -1,0 +1,26 @@
+// The run's random streams: mt19937_64 generators derived from (seed, stream id), and the
+// normal draws made from them with fixed_math, so that a draw is the same on every machine
+// (the <random> distributions' algorithms are the library's choice, and their log and cos libm's).
+#pragma once
+
+#include <cstdint>
+#include <random>
+
+namespace nlinkrl {
+
+// Stream ids in use: 0 network initialisation, 1 action sampling, 2 minibatch order.
+std::mt19937_64 random_stream(std::uint64_t seed, std::uint64_t id);
+
+// Uniform in [0, 1) from 53 random bits (std::generate_canonical's draw, spelt out).
+double uniform01(std::mt19937_64& rng);
+
+// Uniform in [lo, hi): lo + (hi - lo) u.
+inline double uniform(std::mt19937_64& rng, double lo, double hi) { return lo + (hi - lo) * uniform01(rng); }
+
+// Uniform integer in [0, n) by rejection (no dependence on the library's distribution code).
+std::uint64_t uniform_index(std::mt19937_64& rng, std::uint64_t n);
+
+// Standard normal by Box-Muller with no cached second value: the generator is the whole state.
+double standard_normal(std::mt19937_64& rng);
+
+}  // namespace nlinkrl
