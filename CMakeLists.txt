@@ -60,8 +60,25 @@ target_compile_options(nlinkrl_torch PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl_torch PUBLIC nlinkrl_core ${TORCH_LIBRARIES})
 target_precompile_headers(nlinkrl_torch PRIVATE <torch/torch.h> <torch/script.h>)
 
+# `nlinkrl --version`: the version, the git commit (re-read at every build), build type and ISA.
+if(NLINKRL_NATIVE)
+  set(NLINKRL_ISA_NAME "native")
+elseif(NLINKRL_ISA)
+  set(NLINKRL_ISA_NAME "${NLINKRL_ISA}")
+else()
+  set(NLINKRL_ISA_NAME "portable")
+endif()
+add_custom_target(nlinkrl_git_commit
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUT=${CMAKE_BINARY_DIR}/git_commit.cpp
+          -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${CMAKE_BINARY_DIR}/git_commit.cpp)
+
 file(GLOB_RECURSE NLINKRL_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
-add_executable(nlinkrl ${NLINKRL_CLI_SOURCES})
+add_executable(nlinkrl ${NLINKRL_CLI_SOURCES} ${CMAKE_BINARY_DIR}/git_commit.cpp)
+add_dependencies(nlinkrl nlinkrl_git_commit)
+set_source_files_properties(src/cli/main.cpp PROPERTIES COMPILE_DEFINITIONS
+  "NLINKRL_VERSION=\"${PROJECT_VERSION}\";NLINKRL_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\";NLINKRL_ISA_NAME=\"${NLINKRL_ISA_NAME}\"")
+set_source_files_properties(${CMAKE_BINARY_DIR}/git_commit.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 target_compile_options(nlinkrl PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl PRIVATE nlinkrl_torch CLI11::CLI11 benchmark::benchmark)
 target_precompile_headers(nlinkrl REUSE_FROM nlinkrl_torch)

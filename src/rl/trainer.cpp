@@ -149,7 +149,7 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
     auto m = policy_meta(model, "ppo", action_name);
     m["timesteps"] = st.timesteps;
     m["seed"] = config.seed;
-    m["nlinkrl_version"] = "0.1.0";
+    m["nlinkrl_version"] = "0.1.0";  // CMakeLists project(VERSION): keep the two together
     return m;
   };
   auto capture = [&] {
