@@ -43,25 +43,33 @@ bool one_line(const std::exception& e) { return std::string(e.what()).find('\n')
 
 TEST_CASE("zone cell counts equal a direct evaluate_from on the same initial states", "[zone]") {
   use_threads(1);
-  SECTION("double-precision LQR controller, 1 link, two threads") {
+  SECTION("double-precision LQR controller, 1 link, two threads, both test-error criteria") {
     const PendulumModel model(ModelOptions{});
     const LqrDesign d = design_lqr(model);
     LinearController c0(d.K, model.task().force_max), c1(d.K, model.task().force_max);
-    const ZoneSpec spec = small_spec(model, "phi1", 0.9, "phi1dot", 3.0, 3, 3, 6);
-    const ZoneResult r = run_zone(model, spec, {&c0, &c1});
-    int total = 0, some_fail = 0;
-    for (int iy = 0; iy < 3; ++iy)
-      for (int ix = 0; ix < 3; ++ix) {
-        LinearController direct(d.K, model.task().force_max);
-        const EvalResult e = evaluate_from(model, direct, spec.protocol, zone_cell_states(model, spec, ix, iy));
-        CHECK(e.tests == spec.tests_per_cell);
-        CHECK(r.passed[iy * 3 + ix] == e.passed);
-        total += e.passed;
-        some_fail += e.passed < e.tests;
-      }
-    CHECK(total > 0);      // the grid reaches into the zone ...
-    CHECK(some_fail > 0);  // ... and out of it, so the comparison means something
-    CHECK(r.test_steps > 0);
+    std::vector<int> passed_by[2];
+    for (TestError criterion : {TestError::kPositions, TestError::kState}) {
+      INFO(test_error_name(criterion));
+      ZoneSpec spec = small_spec(model, "phi1", 0.9, "phi1dot", 3.0, 3, 3, 6);
+      spec.protocol.test_error = criterion;
+      const ZoneResult r = run_zone(model, spec, {&c0, &c1});
+      int total = 0, some_fail = 0;
+      for (int iy = 0; iy < 3; ++iy)
+        for (int ix = 0; ix < 3; ++ix) {
+          LinearController direct(d.K, model.task().force_max);
+          const EvalResult e = evaluate_from(model, direct, spec.protocol, zone_cell_states(model, spec, ix, iy));
+          CHECK(e.tests == spec.tests_per_cell);
+          CHECK(r.passed[iy * 3 + ix] == e.passed);
+          total += e.passed;
+          some_fail += e.passed < e.tests;
+        }
+      CHECK(total > 0);      // the grid reaches into the zone ...
+      CHECK(some_fail > 0);  // ... and out of it, so the comparison means something
+      CHECK(r.test_steps > 0);
+      passed_by[criterion == TestError::kState] = r.passed;
+    }
+    // The full state's norm bounds the positions': no cell passes more tests under "state".
+    for (int c = 0; c < 9; ++c) CHECK(passed_by[1][c] <= passed_by[0][c]);
   }
   SECTION("shipped TorchScript PPO policy, 1 link") {
     LoadedPolicy p = load_policy(std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt");

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "nlinkrl/env/pendulum_batch.hpp"
+#include "nlinkrl/eval/test_judge.hpp"
 #include "nlinkrl/util/error.hpp"
 
 namespace nlinkrl {
@@ -34,19 +35,15 @@ EvalResult evaluate_from(const PendulumModel& model, Controller& controller,
   const int n = static_cast<int>(initial_states.rows());
   if (n < 1 || initial_states.cols() != model.state_dim())
     throw UserError(fmt::format("evaluation needs states with {} columns", model.state_dim()));
-  if (protocol.n_eval < 4) throw UserError(fmt::format("n_eval must be >= 4, got {}", protocol.n_eval));
+  const TestJudge judge(protocol, model.state_dim());
   const int required = protocol.required > 0 ? protocol.required : n;
 
   PendulumBatch batch(model, n);
   batch.states() = initial_states;
   EvalResult r;
   r.tests = n;
-  r.errors.assign(n, 0.0);
-  r.blew_up.assign(n, 0);
-  std::vector<std::uint8_t> failed(n, 0);
+  std::vector<TestRecord> tests(n);
   Eigen::VectorXd f(n);
-  const int tail_start = (3 * protocol.n_eval + 3) / 4;  // first step i >= 3/4 n_eval
-  const int d = model.state_dim();
 
   for (int step = 1; step <= protocol.n_eval; ++step) {
     controller.forces(batch.states(), f);
@@ -54,38 +51,20 @@ EvalResult evaluate_from(const PendulumModel& model, Controller& controller,
     r.steps = step;
     auto& s = batch.states();
     for (int k = 0; k < n; ++k) {
-      if (r.blew_up[k]) continue;
-      double norm = 0;
-      bool finite = true;
-      for (int i = 0; i < d; ++i) {
-        const double v = std::abs(s(k, i));
-        finite = finite && std::isfinite(v);
-        norm = std::max(norm, v);
-      }
-      if (!finite || norm > protocol.blowup) {
-        if (!failed[k]) ++r.failed;
-        failed[k] = r.blew_up[k] = 1;
-        r.errors[k] = std::numeric_limits<double>::infinity();
-        s.row(k).setZero();  // park it at the equilibrium: cheap, and it is ignored from now on
-        continue;
-      }
-      if (step >= tail_start) {
-        r.errors[k] = std::max(r.errors[k], norm);
-        if (!failed[k] && r.errors[k] >= protocol.max_test_error) {
-          failed[k] = 1;  // the max can only grow: this test has failed
-          ++r.failed;
-        }
-      }
+      if (tests[k].blew_up) continue;
+      // A test that failed on its error keeps running (its e is reported); one that blew up stops.
+      if (judge.judge(s, k, tests[k])) ++r.failed;
+      if (tests[k].blew_up) s.row(k).setZero();  // park it at the equilibrium: cheap, and ignored from now on
     }
     if (protocol.stop_early && n - r.failed < required) {
       r.stopped_early = step < protocol.n_eval;
       break;
     }
   }
-  r.passed = 0;
-  for (int k = 0; k < n; ++k) {
-    if (!failed[k] && r.steps == protocol.n_eval) ++r.passed;
-    if (!failed[k] && r.steps < protocol.n_eval) r.errors[k] = std::numeric_limits<double>::quiet_NaN();
+  for (const TestRecord& t : tests) {
+    r.passed += judge.passed(t);
+    r.errors.push_back(judge.finished(t) ? t.error : std::numeric_limits<double>::quiet_NaN());
+    r.blew_up.push_back(t.blew_up);
   }
   r.pass = r.passed >= required;
   return r;

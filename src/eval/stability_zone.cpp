@@ -13,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "nlinkrl/env/pendulum_batch.hpp"
+#include "nlinkrl/eval/test_judge.hpp"
 #include "nlinkrl/util/error.hpp"
 
 namespace nlinkrl {
@@ -60,7 +61,7 @@ void validate_zone(const PendulumModel& model, const ZoneSpec& spec) {
     throw UserError(fmt::format("the two zone axes are the same component '{}'", spec.axis[0].name));
   if (spec.tests_per_cell < 1)
     throw UserError(fmt::format("tests per cell must be >= 1, got {}", spec.tests_per_cell));
-  if (spec.protocol.n_eval < 4) throw UserError(fmt::format("n_eval must be >= 4, got {}", spec.protocol.n_eval));
+  TestJudge(spec.protocol, model.state_dim());  // throws unless n_eval >= 4
   if (spec.batch < 1) throw UserError(fmt::format("batch must be >= 1, got {}", spec.batch));
 }
 
@@ -101,10 +102,9 @@ struct WorkerOut {
 void worker(Shared& sh, Controller& controller, int capacity, WorkerOut& out) {
   const PendulumModel& model = sh.model;
   const ZoneSpec& spec = sh.spec;
-  const EvalProtocol& p = spec.protocol;
+  const TestJudge judge(spec.protocol, model.state_dim());  // the same rule as evaluate_from
   const int d = model.state_dim();
   const int nx = spec.axis[0].cells;
-  const int tail_start = (3 * p.n_eval + 3) / 4;  // as evaluate_from: first step i >= 3/4 n_eval
   out.passed.assign(sh.cells, 0);
 
   // Pending tests of the cell taken last.
@@ -126,7 +126,8 @@ void worker(Shared& sh, Controller& controller, int capacity, WorkerOut& out) {
 
   auto batch = std::make_unique<PendulumBatch>(model, capacity);
   int rows = capacity;
-  std::vector<int> cell(rows, -1), steps(rows, 0);
+  std::vector<int> cell(rows, -1);
+  std::vector<TestRecord> tests(rows);
   int active = 0;
   bool exhausted = false;
   batch->states().setZero();
@@ -145,26 +146,12 @@ void worker(Shared& sh, Controller& controller, int capacity, WorkerOut& out) {
     double* s = batch->states().data();
     for (int k = 0; k < rows; ++k) {
       if (cell[k] < 0) continue;
-      const int step = ++steps[k];
-      double norm = 0;
-      bool finite = true;
-      for (int i = 0; i < d; ++i) {
-        const double v = std::abs(s[k + static_cast<size_t>(i) * rows]);
-        finite = finite && std::isfinite(v);
-        norm = std::max(norm, v);
-      }
-      bool done = false;
-      if (!finite || norm > p.blowup) {
-        done = true;
-      } else if (step >= tail_start && norm >= p.max_test_error) {
-        done = true;
-      } else if (step == p.n_eval) {
-        done = true;
-        ++out.passed[cell[k]];
-      }
-      if (!done) continue;
-      out.test_steps += step;
-      steps[k] = 0;
+      // Unlike evaluate_from, a test that has failed stops: a zone needs only pass or fail.
+      judge.judge(batch->states(), k, tests[k]);
+      if (!judge.finished(tests[k])) continue;
+      if (judge.passed(tests[k])) ++out.passed[cell[k]];
+      out.test_steps += tests[k].steps;
+      tests[k] = TestRecord{};
       if (!exhausted && next_test(s, k, rows, cell[k])) continue;
       exhausted = true;
       cell[k] = -1;
@@ -174,19 +161,20 @@ void worker(Shared& sh, Controller& controller, int capacity, WorkerOut& out) {
     // Nothing left to refill with: shrink the batch as it empties.
     if (exhausted && active > 0 && active <= rows / 2 && rows > 16) {
       auto smaller = std::make_unique<PendulumBatch>(model, active);
-      std::vector<int> c2(active), s2(active);
+      std::vector<int> c2(active);
+      std::vector<TestRecord> t2(active);
       int j = 0;
       for (int k = 0; k < rows; ++k) {
         if (cell[k] < 0) continue;
         smaller->states().row(j) = batch->states().row(k);
         c2[j] = cell[k];
-        s2[j] = steps[k];
+        t2[j] = tests[k];
         ++j;
       }
       batch = std::move(smaller);
       rows = active;
       cell.swap(c2);
-      steps.swap(s2);
+      tests.swap(t2);
       f.resize(rows);
     }
   }

@@ -1,6 +1,7 @@
 // The test protocol of paper 2.3, all tests as one batch: n_test tests of n_eval steps from
 // states uniform in +-x_init, no termination, deterministic controller. Test error
-// e = max_{i >= 3/4 n_eval} ||s_i||_inf; a test whose state blows up fails at once.
+// e = max_{i >= 3/4 n_eval} ||q_i||_inf over the positions (or the full state: TestError);
+// a test whose full state blows up fails at once (the rule itself: TestJudge).
 // The evaluation passes when `required` tests (default all) have e < chi_test.
 #pragma once
 
@@ -10,6 +11,7 @@
 #include "nlinkrl/env/pendulum_model.hpp"
 #include "nlinkrl/env/spring_dampers.hpp"
 #include "nlinkrl/eval/controller.hpp"
+#include "nlinkrl/eval/test_error.hpp"
 
 namespace nlinkrl {
 
@@ -19,7 +21,8 @@ struct EvalProtocol {
   double x_init = 0.05;
   double max_test_error = 0.2;  // chi_test
   int required = 0;             // 0 = all
-  double blowup = 100.0;        // ||s||_inf above this (or non-finite) fails at once
+  double blowup = 100.0;        // ||[q, qdot]||_inf above this (or non-finite) fails at once
+  TestError test_error = TestError::kPositions;  // what e is taken over (the paper: q)
   bool stop_early = false;      // stop as soon as the evaluation can no longer pass
 
   static EvalProtocol from_task(const TaskParams& task);

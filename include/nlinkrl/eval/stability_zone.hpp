@@ -9,7 +9,8 @@
 // refilled with the next pending test (tests are handed out cell by cell from a shared
 // counter, so the threads balance themselves). When no tests are pending the batch is
 // compacted as it empties. Every row evolves exactly as it would in evaluate_from(): the
-// dynamics do not depend on a row's position or on K, and the pass/fail rule is the same.
+// dynamics do not depend on a row's position or on K, and the pass/fail rule is the same
+// TestJudge.
 #pragma once
 
 #include <cstdint>
@@ -35,7 +36,7 @@ struct ZoneSpec {
   ZoneAxis axis[2];
   int tests_per_cell = 100;
   std::uint64_t seed = 1;
-  EvalProtocol protocol;  // n_eval, x_init, chi_test, blowup (n_test / required unused)
+  EvalProtocol protocol;  // n_eval, x_init, chi_test, blowup, test_error (n_test / required unused)
   int batch = 4096;       // slots per worker thread
 };
 
