@@ -1,4 +1,5 @@
 // Policy files, checkpoints and configuration: round trips and one-line errors.
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -158,4 +159,37 @@ TEST_CASE("configuration files: defaults, overrides and one-line errors", "[io][
   CHECK(a.curriculum.adaptive_params.floor == 0.1);
   const TrainConfig a2 = TrainConfig::from_toml_file(write_text(dir + "/adaptive2.toml", a.to_toml()));
   CHECK(a2.curriculum.adaptive_params == a.curriculum.adaptive_params);
+
+  // The test-error criterion: the paper's positions by default, "state" kept, nothing else.
+  CHECK(d.eval.test_error == "positions");
+  CHECK(d.test_error() == TestError::kPositions);
+  const auto keys = TrainConfig::keys();
+  CHECK(std::find(keys.begin(), keys.end(), "eval.test_error") != keys.end());
+  const TrainConfig s = TrainConfig::from_toml_file(write_text(dir + "/state.toml", "[eval]\ntest_error = \"state\"\n"));
+  CHECK(s.test_error() == TestError::kState);
+  CHECK_THAT(s.to_toml(), Catch::Contains("test_error = 'state'") || Catch::Contains("test_error = \"state\""));
+  CHECK(TrainConfig::from_toml_file(write_text(dir + "/state2.toml", s.to_toml())).test_error() == TestError::kState);
+  CHECK(error_of("[eval]\ntest_error = \"velocities\"\n") ==
+        "eval.test_error must be positions or state, got 'velocities'");
+  CHECK_THAT(error_of("[eval]\ntest_error = 1\n"), Catch::Contains("[eval] test_error must be a string"));
+}
+
+TEST_CASE("policy files record the test-error criterion, older files have none", "[io][policy]") {
+  const std::string dir = temp_dir("criterion");
+  auto saved = save_one(dir, 1);
+  LoadedPolicy p = load_policy(saved.path);
+  CHECK_FALSE(test_error_from_meta(p.meta).has_value());  // policy_meta alone records nothing
+  record_test_error(p.meta, TestError::kState);
+  CHECK(p.meta["test_error"] == "state");
+  save_policy(dir + "/state.pt", p.module, p.meta);
+  CHECK(test_error_from_meta(load_policy(dir + "/state.pt").meta) == TestError::kState);
+  record_test_error(p.meta, TestError::kPositions);
+  CHECK(test_error_from_meta(p.meta) == TestError::kPositions);
+
+  p.meta["test_error"] = "both";
+  save_policy(dir + "/bad.pt", p.module, p.meta);
+  CHECK(one_line([&] { load_policy(dir + "/bad.pt"); }) ==
+        "policy metadata test_error must be positions or state, got 'both'");
+  p.meta["test_error"] = 3;
+  CHECK_THAT(one_line([&] { test_error_from_meta(p.meta); }), Catch::Contains("not a string"));
 }

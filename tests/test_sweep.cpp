@@ -159,6 +159,37 @@ TEST_CASE("bad specs give one-line errors naming the problem", "[sweep][errors]"
   CHECK(parse_shard("2/3") == std::pair<int, int>{2, 3});
 }
 
+TEST_CASE("eval.test_error is fixed or varied like any eval key, a bad value names the cell", "[sweep]") {
+  const auto varied = SweepSpec::from_string(R"(
+[sweep]
+cases = 2
+[[axis]]
+key = "eval.test_error"
+values = ["state", "positions"]
+)", "criterion.toml");
+  REQUIRE(varied.size() == 4);
+  REQUIRE(varied.axis_columns() == std::vector<std::string>{"eval.test_error", "seed"});
+  CHECK(varied.cell(0).labels == std::vector<std::string>{"state", "0"});
+  CHECK(varied.cell(1).config.test_error() == TestError::kState);
+  CHECK(varied.cell(2).config.test_error() == TestError::kPositions);
+  CHECK(varied.cell(3).labels == std::vector<std::string>{"positions", "1"});
+
+  const auto fixed = SweepSpec::from_string("[fixed.eval]\ntest_error = \"state\"\n", "fixed.toml");
+  CHECK(fixed.cell(0).config.test_error() == TestError::kState);
+  CHECK(SweepSpec::from_string("[sweep]\ncases = 1\n", "default.toml").cell(0).config.test_error() ==
+        TestError::kPositions);
+
+  const auto bad = SweepSpec::from_string("[[axis]]\nkey = \"eval.test_error\"\nvalues = [\"state\", \"rates\"]\n",
+                                          "bad.toml");
+  CHECK_NOTHROW(bad.cell(0));
+  try {
+    bad.cell(1);
+    FAIL("no error for test_error = 'rates'");
+  } catch (const UserError& e) {
+    CHECK(std::string(e.what()) == "bad.toml (cell 1): eval.test_error must be positions or state, got 'rates'");
+  }
+}
+
 TEST_CASE("shards 1/3, 2/3 and 3/3 are disjoint and together the full grid", "[sweep]") {
   const auto spec = SweepSpec::from_string(
       "[sweep]\ncases = 7\n[[axis]]\nkey = \"decay_steps\"\nrange = { start = 1000, stop = 5000, step = 1000 }\n"

@@ -92,3 +92,27 @@ TEST_CASE("1-link continuous PPO learns to pass the paper's evaluation", "[train
   INFO("fresh evaluation passed " << r.passed << "/" << r.tests);
   CHECK(r.passed >= r.tests - 1);
 }
+
+TEST_CASE("a run records its test-error criterion in config.toml, summary.json and every policy file",
+          "[train][criterion]") {
+  use_threads(1);
+  for (const TestError criterion : {TestError::kState, TestError::kPositions}) {
+    const std::string name = test_error_name(criterion);
+    INFO(name);
+    const std::string dir = fresh_dir("criterion-" + name);
+    TrainConfig c = small_config();
+    c.max_steps = 2560;  // two rollouts, a checkpoint after the second
+    c.eval.test_error = name;
+    const auto summary = train(c, dir, false, {true});
+    CHECK(summary["test_error"] == name);
+    CHECK(TrainConfig::from_toml_file(dir + "/config.toml").test_error() == criterion);
+    CHECK(test_error_from_meta(load_policy(dir + "/policy.pt").meta) == criterion);
+    int checkpoints = 0;
+    for (const auto& e : fs::directory_iterator(dir + "/checkpoints")) {
+      if (e.path().extension() != ".pt") continue;
+      ++checkpoints;
+      CHECK(test_error_from_meta(load_policy(e.path().string()).meta) == criterion);
+    }
+    CHECK(checkpoints >= 1);  // the loop above checked something
+  }
+}

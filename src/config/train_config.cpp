@@ -62,6 +62,7 @@ std::vector<Field> fields(TrainConfig& c) {
       {"eval", "n_eval", &c.eval.n_eval},
       {"eval", "required", &c.eval.required},
       {"eval", "blowup", &c.eval.blowup},
+      {"eval", "test_error", &c.eval.test_error},
       {"eval", "reeval_sets", &c.eval.reeval_sets},
       {"curriculum", "values", &c.curriculum.values},
       {"curriculum", "schedule", &c.curriculum.schedule},
@@ -218,6 +219,7 @@ void TrainConfig::validate() const {
           fmt::format("eval.required must be in 0..n_test ({}), got {}", task.n_test, eval.required));
   require(eval.blowup > 0, fmt::format("eval.blowup must be > 0, got {}", eval.blowup));
   require(eval.reeval_sets >= 0, fmt::format("eval.reeval_sets must be >= 0, got {}", eval.reeval_sets));
+  test_error();  // positions or state
   require(action == "continuous" || action == "discrete",
           fmt::format("action must be continuous or discrete, got '{}'", action));
   require(max_steps >= 0, fmt::format("max_steps must be >= 0, got {}", max_steps));

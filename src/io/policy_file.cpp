@@ -75,6 +75,15 @@ TaskParams task_from_meta(const nlohmann::json& m) {
   return t;
 }
 
+void record_test_error(nlohmann::json& meta, TestError criterion) { meta["test_error"] = test_error_name(criterion); }
+
+std::optional<TestError> test_error_from_meta(const nlohmann::json& meta) {
+  const auto it = meta.find("test_error");
+  if (it == meta.end()) return std::nullopt;
+  if (!it->is_string()) throw UserError("policy metadata has a test_error that is not a string");
+  return parse_test_error(it->get<std::string>(), "policy metadata test_error");
+}
+
 PendulumModel model_from_meta(const nlohmann::json& meta) {
   return PendulumModel(model_options_from_meta(meta), task_from_meta(meta));
 }
@@ -135,6 +144,7 @@ LoadedPolicy load_policy(const std::string& path) {
     throw UserError(fmt::format("policy file '{}' has format version {} (this nlinkrl reads up to {})", path,
                                 p.meta.value("format_version", 0), kPolicyFormatVersion));
   const PendulumModel model = model_from_meta(p.meta);  // validates the metadata now
+  test_error_from_meta(p.meta);
   p.module.eval();
   // One probe call: a module whose input width or output shape does not fit the metadata
   // is caught here with one line instead of deep inside an evaluation.

@@ -160,6 +160,7 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
     auto m = policy_meta(model, "ppo", action_name);
     m["timesteps"] = st.timesteps;
     m["seed"] = config.seed;
+    record_test_error(m, config.test_error());
     m["nlinkrl_version"] = "0.1.0";
     return m;
   };
@@ -184,6 +185,7 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
   protocol.n_eval = config.eval.n_eval;
   protocol.required = config.eval.required;
   protocol.blowup = config.eval.blowup;
+  protocol.test_error = config.test_error();
   ActorController live(policy, f_max);
   EvalResult last_eval;
   bool evaluated = false;
@@ -337,6 +339,7 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
       {"eval_passed", last_eval.passed},  // 0 if the last evaluation stopped early
       {"eval_stopped_early", last_eval.stopped_early},
       {"eval_tests", model.task().n_test},
+      {"test_error", test_error_name(config.test_error())},
       {"evaluations", st.evaluations},
       {"seed", config.seed},
       {"links", model.links()},

@@ -10,6 +10,7 @@
 
 #include "nlinkrl/curriculum/adaptive_curriculum.hpp"
 #include "nlinkrl/env/pendulum_model.hpp"
+#include "nlinkrl/eval/test_error.hpp"
 
 namespace nlinkrl {
 
@@ -36,7 +37,8 @@ struct EvalConfig {
   double loss_threshold = 0.01;   // lambda_l: last update's loss that triggers an evaluation
   int n_eval = 5000;              // steps per test (100 s)
   int required = 0;               // tests that must pass; 0 = all n_test
-  double blowup = 100.0;          // ||s||_inf above this fails a test at once
+  double blowup = 100.0;          // ||[q, qdot]||_inf above this fails a test at once
+  std::string test_error = "positions";  // e over positions (paper) or "state" (before 2026-12-16)
   int reeval_sets = 3;            // fresh sets of initial states for the final policy
 };
 
@@ -77,6 +79,7 @@ struct TrainConfig {
   long budget() const { return max_steps > 0 ? max_steps : task.n_learn; }
   int rollout_steps() const { return ppo.n_steps > 0 ? ppo.n_steps : task.max_episode_steps; }
   bool discrete() const { return action == "discrete"; }
+  TestError test_error() const { return parse_test_error(eval.test_error, "eval.test_error"); }
 };
 
 }  // namespace nlinkrl

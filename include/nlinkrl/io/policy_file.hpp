@@ -5,6 +5,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -12,6 +13,7 @@
 
 #include "nlinkrl/env/pendulum_model.hpp"
 #include "nlinkrl/eval/controller.hpp"
+#include "nlinkrl/eval/test_error.hpp"
 #include "nlinkrl/rl/actor_critic.hpp"
 
 namespace nlinkrl {
@@ -25,6 +27,10 @@ nlohmann::json policy_meta(const PendulumModel& model, const std::string& kind, 
 PendulumModel model_from_meta(const nlohmann::json& meta);
 ModelOptions model_options_from_meta(const nlohmann::json& meta);
 TaskParams task_from_meta(const nlohmann::json& meta);
+// The test-error criterion a policy was trained or made for (meta "test_error"). Files
+// written before the choice existed have none: nullopt. UserError on a bad value.
+void record_test_error(nlohmann::json& meta, TestError criterion);
+std::optional<TestError> test_error_from_meta(const nlohmann::json& meta);
 
 // TorchScript module of the deterministic actor (mean clipped to [-1, 1] times f_cart, or
 // argmax of the two logits for the discrete scheme).
