@@ -7,6 +7,10 @@
 #include <sys/wait.h>
 
 #include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include "nlinkrl/io/policy_file.hpp"
+#include "temp_dir.hpp"
 
 namespace {
 
@@ -33,6 +37,13 @@ int lines(const std::string& s) {
   for (char c : s) n += c == '\n';
   return n;
 }
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
+const char* kNoCriterionNote = "policy has no recorded test_error; using the paper's 'positions'";
 
 }  // namespace
 
@@ -109,4 +120,125 @@ TEST_CASE("train rejects curriculum flags the curriculum would ignore", "[cli][t
     CHECK(r.out.rfind("nlinkrl: error:", 0) == 0);
     CHECK(r.out.find(name) != std::string::npos);
   }
+}
+
+TEST_CASE("test-error flag and config key take positions or state, anything else is one line, exit 2",
+          "[cli][errors][criterion]") {
+  const std::string dir = nlinkrl::test::fresh_dir("cli", "criterion-errors", true);
+  const std::string policy = std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt";
+  std::ofstream(dir + "/bad.toml") << "[eval]\ntest_error = \"both\"\n";
+  const std::pair<std::string, const char*> cases[] = {
+      {"train --links 1 --max-steps 10 --quiet --out /nonexistent/never --test-error both", "--test-error"},
+      {"eval " + policy + " --test-error both", "--test-error"},
+      {"zone " + policy + " --no-plot --out /nonexistent/never --test-error both", "--test-error"},
+      {"lqr --out /nonexistent/never.pt --test-error both", "--test-error"},
+      {"train --config " + dir + "/bad.toml --max-steps 10 --quiet --out /nonexistent/never", "eval.test_error"}};
+  for (const auto& [args, name] : cases) {
+    const auto r = run(args);
+    INFO(args << " -> " << r.out);
+    CHECK(r.code == 2);
+    CHECK(lines(r.out) == 1);
+    CHECK(r.out == std::string("nlinkrl: error: ") + name + " must be positions or state, got 'both'\n");
+  }
+  // The note about a policy without a recorded criterion comes only after the input checks.
+  for (const std::string& args : {"eval " + policy + " --n-eval 2", "eval " + policy + " --tests 3 --required 4",
+                                  "zone " + policy + " --no-plot --grid 0x3 --out " + dir + "/zone"}) {
+    const auto r = run(args);
+    INFO(args << " -> " << r.out);
+    CHECK(r.code == 2);
+    CHECK(lines(r.out) == 1);
+    CHECK(r.out.find(kNoCriterionNote) == std::string::npos);
+  }
+  for (const char* cmd : {"train", "eval", "zone", "lqr"}) {
+    INFO(cmd);
+    CHECK_THAT(run(std::string(cmd) + " --help").out, Catch::Contains("--test-error"));
+  }
+}
+
+TEST_CASE("eval and zone judge by the policy's recorded criterion, and --test-error overrides it",
+          "[cli][eval][zone][criterion]") {
+  using nlinkrl::TestError;
+  const std::string dir = nlinkrl::test::fresh_dir("cli", "criterion", true);
+  // models/ppo_3link.pt predates the choice: it records nothing. Copies that record each.
+  // (On 400 steps its tests have not settled and the rates dominate the full-state norm.)
+  const std::string none = std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_3link.pt";
+  nlinkrl::LoadedPolicy p = nlinkrl::load_policy(none);
+  REQUIRE_FALSE(nlinkrl::test_error_from_meta(p.meta).has_value());
+  for (TestError c : {TestError::kState, TestError::kPositions}) {
+    nlinkrl::record_test_error(p.meta, c);
+    nlinkrl::save_policy(dir + "/" + nlinkrl::test_error_name(c) + ".pt", p.module, p.meta);
+  }
+  const std::string state = dir + "/state.pt", positions = dir + "/positions.pt";
+
+  // The per-test errors of a short evaluation, from the last line (a note may come first).
+  struct Eval {
+    std::string test_error, errors;
+    bool noted;
+  };
+  auto eval = [&](const std::string& args) {
+    const auto r = run("eval " + args + " --json --tests 6 --n-eval 400");
+    INFO(args << " -> " << r.out);
+    REQUIRE(r.code == 0);
+    const std::string last = r.out.substr(r.out.rfind('\n', r.out.size() - 2) + 1);
+    const auto j = nlohmann::json::parse(last);
+    return Eval{j.at("test_error").get<std::string>(), j.at("errors").dump(),
+                r.out.find(kNoCriterionNote) != std::string::npos};
+  };
+  const Eval by_state = eval(state), by_positions = eval(positions);
+  CHECK(by_state.test_error == "state");
+  CHECK(by_positions.test_error == "positions");
+  CHECK(by_state.errors != by_positions.errors);  // guard: the two criteria differ on this policy
+  CHECK_FALSE(by_state.noted);
+  CHECK_FALSE(by_positions.noted);
+
+  const Eval overridden = eval(state + " --test-error positions");
+  CHECK(overridden.test_error == "positions");
+  CHECK(overridden.errors == by_positions.errors);
+  CHECK(eval(positions + " --test-error state").errors == by_state.errors);
+
+  const Eval unrecorded = eval(none);  // the paper's criterion, said on stderr
+  CHECK(unrecorded.noted);
+  CHECK(unrecorded.errors == by_positions.errors);
+  const Eval unrecorded_flag = eval(none + " --test-error state");
+  CHECK_FALSE(unrecorded_flag.noted);
+  CHECK(unrecorded_flag.errors == by_state.errors);
+
+  // zone: the same choice, recorded in zone.json.
+  auto zone = [&](const std::string& args) {
+    const auto r = run("zone " + args + " --axes phi1,phi2 --grid 2x2 --tests-per-cell 3 --n-eval 100 --no-plot --threads 1 --out " +
+                       dir + "/zone");
+    INFO(args << " -> " << r.out);
+    REQUIRE(r.code == 0);
+    const auto j = nlohmann::json::parse(read_text(dir + "/zone/zone.json"));
+    return std::make_pair(j.at("test_error").get<std::string>(), r.out.find(kNoCriterionNote) != std::string::npos);
+  };
+  CHECK(zone(state) == std::make_pair(std::string("state"), false));
+  CHECK(zone(state + " --test-error positions") == std::make_pair(std::string("positions"), false));
+  CHECK(zone(none) == std::make_pair(std::string("positions"), true));
+
+  // lqr records the paper's criterion, or the flag's.
+  REQUIRE(run("lqr --links 1 --out " + dir + "/lqr.pt").code == 0);
+  REQUIRE(run("lqr --links 1 --test-error state --out " + dir + "/lqr_state.pt").code == 0);
+  CHECK(nlinkrl::test_error_from_meta(nlinkrl::load_policy(dir + "/lqr.pt").meta) == TestError::kPositions);
+  CHECK(nlinkrl::test_error_from_meta(nlinkrl::load_policy(dir + "/lqr_state.pt").meta) == TestError::kState);
+}
+
+TEST_CASE("train --resume of a run from before the choice continues with 'state' and says so",
+          "[cli][train][criterion]") {
+  const std::string dir = nlinkrl::test::fresh_dir("cli", "criterion-resume", false);
+  REQUIRE(run("train --links 1 --max-steps 1280 --quiet --out " + dir).code == 0);
+  // Make it look like a run of an older nlinkrl: no eval.test_error in its config.toml.
+  std::string config = read_text(dir + "/config.toml");
+  const auto at = config.find("\ntest_error = ");
+  REQUIRE(at != std::string::npos);
+  config.erase(at + 1, config.find('\n', at + 1) - at);
+  REQUIRE(config.find("\ntest_error") == std::string::npos);
+  std::ofstream(dir + "/config.toml") << config;
+
+  const auto r = run("train --resume " + dir + " --max-steps 2560 --quiet");
+  INFO(r.out);
+  REQUIRE(r.code == 0);
+  CHECK_THAT(r.out, Catch::Contains("has no eval.test_error"));
+  CHECK(nlohmann::json::parse(read_text(dir + "/summary.json")).at("test_error") == "state");
+  CHECK_THAT(read_text(dir + "/config.toml"), Catch::Contains("\ntest_error = 'state'"));
 }

@@ -5,8 +5,10 @@
 #include <functional>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json_fwd.hpp>
 
 #include "nlinkrl/env/pendulum_model.hpp"
+#include "nlinkrl/eval/test_error.hpp"
 
 namespace nlinkrl::cli {
 
@@ -24,5 +26,12 @@ void add_sweep(CLI::App& root, Runner& run);
 void add_model_options(CLI::App& app, ModelOptions& options, bool with_links = true);
 // A policy's model options with the model flags the user gave (add_model_options) on top.
 ModelOptions model_options_with_flags(ModelOptions from_policy, const ModelOptions& flags, const CLI::App& app);
+
+// --test-error positions|state (a bad value is a one-line error at parse time); `default_text`
+// ends the help line, e.g. "(default: the policy's)".
+CLI::Option* add_test_error_option(CLI::App& app, std::string& value, const std::string& default_text);
+// The criterion to evaluate a policy with: --test-error if given, else the one its metadata
+// records, else (a file from before the choice existed) the paper's positions, said on stderr.
+TestError policy_test_error(const nlohmann::json& meta, const std::string& flag, const CLI::App& app);
 
 }  // namespace nlinkrl::cli

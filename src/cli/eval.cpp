@@ -19,7 +19,7 @@ namespace nlinkrl::cli {
 namespace {
 
 struct EvalFlags {
-  std::string policy, dump_actions;
+  std::string policy, dump_actions, test_error;
   int tests = 0, n_eval = 5000, required = 0, dump_count = 64;
   std::uint64_t seed = 12345;
   double max_test_error = 0, x_init = 0;
@@ -63,18 +63,21 @@ int run_eval(const EvalFlags& f, const CLI::App& app) {
   p.n_eval = f.n_eval;
   p.required = f.required;
   if (p.required > p.n_test) throw UserError(fmt::format("--required ({}) exceeds --tests ({})", p.required, p.n_test));
+  if (p.n_eval < 4) throw UserError(fmt::format("--n-eval must be >= 4, got {}", p.n_eval));
+  p.test_error = policy_test_error(loaded.meta, f.test_error, app);  // after the input checks: bad input stays one line
   const EvalResult r = evaluate(model, controller, p, f.seed);
   if (f.json) {
     nlohmann::json errors = nlohmann::json::array();
     for (double e : r.errors) errors.push_back(std::isfinite(e) ? nlohmann::json(e) : nlohmann::json(nullptr));
     nlohmann::json j = {{"policy", f.policy}, {"system", model.describe()}, {"tests", r.tests},
                         {"passed", r.passed}, {"required", p.required_passes()}, {"pass", r.pass},
-                        {"forward", pc.description}, {"max_test_error", task.max_test_error}, {"n_eval", p.n_eval}, {"seed", f.seed},
+                        {"forward", pc.description}, {"max_test_error", task.max_test_error},
+                        {"test_error", test_error_name(p.test_error)}, {"n_eval", p.n_eval}, {"seed", f.seed},
                         {"errors", errors}};
     fmt::print("{}\n", j.dump());
   } else {
-    fmt::print("{}: {} ({} tests of {} steps, chi_test = {:g}, seed {})\n", f.policy, model.describe(), r.tests,
-               p.n_eval, task.max_test_error, f.seed);
+    fmt::print("{}: {} ({} tests of {} steps, chi_test = {:g}, test_error = {}, seed {})\n", f.policy,
+               model.describe(), r.tests, p.n_eval, task.max_test_error, test_error_name(p.test_error), f.seed);
     fmt::print("  {}\n", pc.description);
     for (int k = 0; k < r.tests; ++k) {
       const bool ok = std::isfinite(r.errors[k]) && r.errors[k] < task.max_test_error;
@@ -98,6 +101,7 @@ void add_eval(CLI::App& root, Runner& run) {
   app->add_option("--required", f->required, "tests that must pass (default all)");
   app->add_option("--max-test-error", f->max_test_error, "chi_test (default from the policy)");
   app->add_option("--x-init", f->x_init, "initial states uniform in +-x_init (default from the policy)");
+  add_test_error_option(*app, f->test_error, "(default: the policy's)");
   add_model_options(*app, f->model, false);
   app->add_flag("--json", f->json, "one JSON object instead of the table");
   app->add_flag("--torchscript", f->torchscript,

@@ -17,7 +17,7 @@ namespace {
 struct LqrFlags {
   ModelOptions model;
   LqrWeights weights;
-  std::string out = "lqr.pt";
+  std::string out = "lqr.pt", test_error = test_error_name(TestError::kPositions);
   bool check = false;
 };
 
@@ -33,12 +33,17 @@ int run_lqr(const LqrFlags& f) {
   fmt::print("  K = [{}]\n  Riccati iterations {}, closed-loop spectral radius {:.6f}\n", k, d.iterations,
              d.spectral_radius);
   if (!(d.spectral_radius < 1)) throw UserError("the LQR closed loop is not stable (spectral radius >= 1)");
-  save_policy(f.out, lqr_module(d.K, model.task().force_max), lqr_meta(model, f.weights, d));
+  const TestError criterion = parse_test_error(f.test_error, "--test-error");
+  nlohmann::json meta = lqr_meta(model, f.weights, d);
+  record_test_error(meta, criterion);  // what `eval` and `zone` judge it by, and --check here
+  save_policy(f.out, lqr_module(d.K, model.task().force_max), meta);
   fmt::print("  wrote {}\n", f.out);
   if (f.check) {
     LoadedPolicy p = load_policy(f.out);
     TorchScriptController c(p.module);
-    const EvalResult r = evaluate(model, c, EvalProtocol::from_task(model.task()), 12345);
+    EvalProtocol protocol = EvalProtocol::from_task(model.task());
+    protocol.test_error = criterion;
+    const EvalResult r = evaluate(model, c, protocol, 12345);
     fmt::print("  evaluation (seed 12345): passed {}/{}: {}\n", r.passed, r.tests, r.pass ? "PASS" : "FAIL");
   }
   return 0;
@@ -55,6 +60,7 @@ void add_lqr(CLI::App& root, Runner& run) {
   app->add_option("--q-vel", f->weights.q_vel, "Q weight of the rates")->capture_default_str();
   app->add_option("--r", f->weights.r, "R weight of the force")->capture_default_str();
   app->add_flag("--check", f->check, "run the evaluation protocol on the written file");
+  add_test_error_option(*app, f->test_error, "(recorded in the file; default positions)");
   app->callback([f, &run] { run = [f] { return run_lqr(*f); }; });
 }
 

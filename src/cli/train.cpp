@@ -3,6 +3,7 @@
 #include <memory>
 
 #include <fmt/format.h>
+#include <toml++/toml.h>
 
 #include "commands.hpp"
 #include "nlinkrl/io/threads.hpp"
@@ -16,7 +17,7 @@ struct TrainFlags {
   ModelOptions model;  // only the flags given are applied over the config
   int links = 1;
   std::uint64_t seed = 0;
-  std::string out, action, config_file, resume;
+  std::string out, action, config_file, resume, test_error;
   long max_steps = 0;
   int copies = 1, threads = 1;
   CurriculumConfig cl;
@@ -62,6 +63,7 @@ void add_train(CLI::App& root, Runner& run) {
                      ->check(CLI::IsMember({"continuous", "discrete"}));
   auto* max_steps = app->add_option("--max-steps", f->max_steps, "training budget in timesteps (default n_learn)");
   auto* copies = app->add_option("--copies", f->copies, "environment copies stepped together (default 1)");
+  auto* test_error = add_test_error_option(*app, f->test_error, "(default: the config's, else positions)");
   app->add_option("--config", f->config_file, "TOML file with any value of DESIGN's tables (flags override it)")
       ->check(CLI::ExistingFile);
   app->add_option("--resume", f->resume, "continue the run in this directory from its last checkpoint")
@@ -99,6 +101,12 @@ void add_train(CLI::App& root, Runner& run) {
         c = TrainConfig::from_toml_file(file);
         if (links->count() && f->links != c.model.links)
           throw UserError("--links cannot change on --resume");
+        // A run started before the choice existed was judged on the full state; it goes on so.
+        if (!test_error->count() && !toml::parse_file(file).at_path("eval.test_error")) {
+          c.eval.test_error = test_error_name(TestError::kState);
+          fmt::print(stderr, "nlinkrl: note: {} has no eval.test_error (written before the choice); the run "
+                             "continues with 'state', its criterion so far\n", file);
+        }
       } else if (!f->config_file.empty()) {
         c = TrainConfig::from_toml_file(f->config_file, links->count() ? f->links : 0);
       } else {
@@ -108,6 +116,7 @@ void add_train(CLI::App& root, Runner& run) {
       if (action->count()) c.action = f->action;
       if (max_steps->count()) c.max_steps = f->max_steps;
       if (copies->count()) c.copies = f->copies;
+      if (test_error->count()) c.eval.test_error = f->test_error;
       if (substeps->count()) c.model.substeps = f->model.substeps;
       if (ls->count()) c.model.length_scale = f->model.length_scale;
       if (ms->count()) c.model.mass_scale = f->model.mass_scale;

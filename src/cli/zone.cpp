@@ -25,7 +25,7 @@ namespace {
 namespace fs = std::filesystem;
 
 struct ZoneFlags {
-  std::string policy, axes, ranges, grid = "41x41", out = "zone", overlay, plot_script;
+  std::string policy, axes, ranges, grid = "41x41", out = "zone", overlay, plot_script, test_error;
   int tests_per_cell = 100, threads = 2, n_eval = 5000, batch = 4096;
   std::uint64_t seed = 1;
   double x_init = 0;
@@ -142,6 +142,8 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
   }
   const std::string script = f.no_plot ? "" : find_plot_script(f.plot_script);
 
+  // Every map's spec and directory first: bad input fails before any note or work.
+  std::vector<std::pair<ZoneSpec, fs::path>> zones;
   for (const auto& [an, bn] : maps) {
     ZoneSpec spec;
     const std::string names[2] = {an, bn};
@@ -162,14 +164,21 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
     spec.protocol.n_eval = f.n_eval;
     spec.batch = f.batch;
     validate_zone(model, spec);
-
     const fs::path dir = maps.size() == 1 ? fs::path(f.out) : fs::path(f.out) / (an + "_" + bn);
     std::error_code ec;
     fs::create_directories(dir, ec);
     if (ec) throw UserError(fmt::format("--out: cannot create directory '{}'", dir.string()));
+    zones.emplace_back(spec, dir);
+  }
+  const TestError criterion = policy_test_error(loaded.meta, f.test_error, app);
 
-    fmt::print("zone {} x {} of {} ({}): {}x{} cells, {} tests each, {} thread(s)\n", an, bn, f.policy,
-               model.describe(), nx, ny, spec.tests_per_cell, controllers.size());
+  for (auto& [spec, dir] : zones) {
+    spec.protocol.test_error = criterion;
+    const std::string& an = spec.axis[0].name;
+    const std::string& bn = spec.axis[1].name;
+
+    fmt::print("zone {} x {} of {} ({}): {}x{} cells, {} tests each, test_error = {}, {} thread(s)\n", an, bn,
+               f.policy, model.describe(), nx, ny, spec.tests_per_cell, test_error_name(criterion), controllers.size());
     fmt::print("  {}\n", forward_path);
     std::fflush(stdout);
     const ZoneResult r = run_zone(model, spec, controllers);
@@ -203,6 +212,7 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
         {"seed", spec.seed},
         {"x_init", task.x_init},
         {"max_test_error", task.max_test_error},
+        {"test_error", test_error_name(criterion)},
         {"n_eval", spec.protocol.n_eval},
         {"threshold", 0.9},
         {"cells_at_least_0_9", cells_90},
@@ -258,6 +268,7 @@ void add_zone(CLI::App& root, Runner& run) {
       ->capture_default_str();
   app->add_option("--n-eval", f->n_eval, "steps per test")->capture_default_str();
   app->add_option("--x-init", f->x_init, "other components uniform in +-x_init (default from the policy)");
+  add_test_error_option(*app, f->test_error, "(default: the policy's)");
   app->add_option("--batch", f->batch, "tests simulated together per thread")->capture_default_str();
   app->add_option("--plot-script", f->plot_script, "plotting script (default tools/plot_zone.py)");
   app->add_flag("--no-plot", f->no_plot, "write only zone.csv and zone.json");

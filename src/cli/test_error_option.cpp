@@ -1,0 +1,26 @@
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "nlinkrl/io/policy_file.hpp"
+
+namespace nlinkrl::cli {
+
+CLI::Option* add_test_error_option(CLI::App& app, std::string& value, const std::string& default_text) {
+  return app
+      .add_option("--test-error", value,
+                  "positions | state: test error over x, phi (the paper's) or over the full state with the "
+                  "rates (as before 2026-12-16) " + default_text)
+      ->each([](const std::string& v) { parse_test_error(v, "--test-error"); });
+}
+
+TestError policy_test_error(const nlohmann::json& meta, const std::string& flag, const CLI::App& app) {
+  if (app.count("--test-error")) return parse_test_error(flag, "--test-error");
+  if (const auto recorded = test_error_from_meta(meta)) return *recorded;
+  // Never a silent default: the file predates the choice (older runs were judged on the state).
+  fmt::print(stderr, "nlinkrl: note: policy has no recorded test_error; using the paper's 'positions' "
+                     "(--test-error state: the criterion before 2026-12-16)\n");
+  return TestError::kPositions;
+}
+
+}  // namespace nlinkrl::cli
