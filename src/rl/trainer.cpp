@@ -149,6 +149,7 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
     auto m = policy_meta(model, "ppo", action_name);
     m["timesteps"] = st.timesteps;
     m["seed"] = config.seed;
+    record_test_error(m, config.test_error());
     m["nlinkrl_version"] = "0.1.0";  // CMakeLists project(VERSION): keep the two together
     return m;
   };
@@ -173,6 +174,7 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
   protocol.n_eval = config.eval.n_eval;
   protocol.required = config.eval.required;
   protocol.blowup = config.eval.blowup;
+  protocol.test_error = config.test_error();
   ActorController live(policy, f_max);
   EvalResult last_eval;
   bool evaluated = false;
@@ -321,6 +323,7 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
       {"eval_passed", last_eval.passed},  // 0 if the last evaluation stopped early
       {"eval_stopped_early", last_eval.stopped_early},
       {"eval_tests", model.task().n_test},
+      {"test_error", test_error_name(config.test_error())},
       {"evaluations", st.evaluations},
       {"seed", config.seed},
       {"links", model.links()},
