@@ -46,6 +46,9 @@ set(NLINKRL_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter
 file(GLOB_RECURSE NLINKRL_CORE_SOURCES CONFIGURE_DEPENDS
   src/env/*.cpp src/curriculum/*.cpp src/config/*.cpp src/util/*.cpp)
 add_library(nlinkrl_core STATIC ${NLINKRL_CORE_SOURCES})
+# The layers' tanh loop vectorises only if its select may evaluate both sides; that changes no
+# value (it is not -ffast-math: no reassociation, no contraction).
+set_source_files_properties(src/util/fixed_dense.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 target_include_directories(nlinkrl_core PUBLIC include)
 target_compile_options(nlinkrl_core PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl_core PUBLIC Eigen3::Eigen fmt::fmt tomlplusplus::tomlplusplus

@@ -6,6 +6,8 @@
 // checks them against libm); like all of nlinkrl they are built with -ffp-contract=off.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 
@@ -79,12 +81,13 @@ inline void sincos_reduced(V x, V& sin_x, V& cos_x) {
 }
 
 // tanh in float as a rational function of x (odd degree 13 over even degree 6, the minimax
-// fit Eigen uses), clamped where tanh rounds to +-1; within 2e-7 of the exact value. Inline
-// and branch-free so that a loop over an array of them vectorises, each element computed
-// exactly as the scalar expression.
+// fit Eigen uses), clamped where tanh rounds to +-1; within 4e-7 of the exact value. Inline,
+// so that a loop over an array of them vectorises (util/fixed_dense.cpp is compiled with
+// -fno-trapping-math for that: the select may then compute both sides; no value changes),
+// each element computed exactly as the scalar expression.
 inline float tanh(float x) {
   constexpr float kClamp = 7.90531110763549805f;
-  const float xc = x > kClamp ? kClamp : (x < -kClamp ? -kClamp : x);
+  const float xc = std::min(std::max(x, -kClamp), kClamp);
   constexpr float a1 = 4.89352455891786e-03f, a3 = 6.37261928875436e-04f, a5 = 1.48572235717979e-05f,
                   a7 = 5.12229709037114e-08f, a9 = -8.60467152213735e-11f, a11 = 2.00018790482477e-13f,
                   a13 = -2.76076847742355e-16f;
@@ -101,9 +104,8 @@ inline float tanh(float x) {
   float q = x2 * b6 + b4;
   q = x2 * q + b2;
   q = x2 * q + b0;
-  const float t = p / q;
-  const float ax = x < 0 ? -x : x;
-  return ax < 0.0004f ? x : t;  // tiny |x|: tanh x = x in float
+  const float t = p / q;  // q >= b0 > 0
+  return std::abs(x) < 0.0004f ? x : t;  // tiny |x|: tanh x = x in float
 }
 
 }  // namespace nlinkrl::fixed
