@@ -69,7 +69,7 @@ ChainDynamics::ChainDynamics(const PendulumModel& model, int copies)
   const size_t nk = static_cast<size_t>(n_) * padded_;
   sin_.assign(nk, 0.0);
   cos_.assign(nk, 1.0);
-  tanh_.assign(nk, 0.0);
+  sign_.assign(nk, 0.0);
   // Model constants, each repeated once per vector lane: a_p (negated), g a_p, then b_pl.
   const int n = n_;
   lane_consts_.assign(static_cast<size_t>(2 * n + n * n) * kLanes, 0.0);
@@ -137,9 +137,19 @@ void ChainDynamics::derivative_impl(const double* state, const double* force,
   }
   const bool friction = model_.options().friction > 0;
   if (friction) {
+    // The regularised sign(w) of each joint's relative velocity.
     const double eps = model_.options().friction_eps;
-    for (int j = 0; j < N; ++j)
-      for (int k = 0; k < K; ++k) tanh_[j * P + k] = fixed::tanh(col(state, N + 2 + j)[k] / eps);
+    if (model_.friction_law() == FrictionLaw::kLinear) {
+      // Exudyn's CoordinateSpringDamperExt zone: proportional for |w| <= eps, sign(w) beyond.
+      for (int j = 0; j < N; ++j)
+        for (int k = 0; k < K; ++k) {
+          const double r = col(state, N + 2 + j)[k] / eps;
+          sign_[j * P + k] = r > 1 ? 1.0 : (r < -1 ? -1.0 : r);
+        }
+    } else {
+      for (int j = 0; j < N; ++j)
+        for (int k = 0; k < K; ++k) sign_[j * P + k] = fixed::tanh(col(state, N + 2 + j)[k] / eps);
+    }
   }
 
   // Positions' derivatives are the velocities.
@@ -181,7 +191,7 @@ __attribute__((always_inline)) inline void ChainDynamics::accelerations(const do
   auto col = [K](const double* p, int i) { return p + static_cast<size_t>(i) * K; };
   const double* sn = sin_.data();
   const double* cs = cos_.data();
-  const double* th = tanh_.data();
+  const double* th = sign_.data();
 
   // M and 1/M in every lane (local, so the stores below cannot alias them).
   const double M = model_.total_mass();

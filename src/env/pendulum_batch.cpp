@@ -23,6 +23,7 @@ PendulumBatch::PendulumBatch(const PendulumModel& model, int copies, std::uint64
   terminated_.assign(k_, 0);
   truncated_.assign(k_, 0);
   episode_steps_.assign(k_, 0);
+  if (model.integrator() == Integrator::kGeneralizedAlpha) alpha_.emplace(model, k_);
   // Always one coefficient per part (zero = none), so a per-step hand-over never resizes.
   springs_.stiffness.assign(static_cast<size_t>(model.links()) + 1, 0.0);
   springs_.damping.assign(static_cast<size_t>(model.links()) + 1, 0.0);
@@ -109,10 +110,14 @@ SpringDampers PendulumBatch::spring_dampers() const {
 }
 
 void PendulumBatch::integrate(const double* forces) {
-  const int S = model_.substeps();
-  const double h = model_.dt() / S;
   const SpringDamperView view = coefficients();  // once per step, not per right-hand side
   const SpringDamperView* sd = has_springs_ ? &view : nullptr;
+  if (alpha_) {
+    alpha_->step(dynamics_, state_.data(), forces, sd);
+    return;
+  }
+  const int S = model_.substeps();
+  const double h = model_.dt() / S;
   double* x = state_.data();
   double* y = stage_.data();
   const Eigen::Index size = state_.size();
@@ -159,11 +164,12 @@ bool PendulumBatch::out_of_bounds(int copy) const {
 void PendulumBatch::step(const double* forces) {
   integrate(forces);
   const int max_len = model_.task().max_episode_steps;
+  const bool time_limit = model_.task().time_limit;
   for (int k = 0; k < k_; ++k) {
     ++episode_steps_[k];
     reward_[k] = reward_of(k);
     terminated_[k] = out_of_bounds(k) ? 1 : 0;
-    truncated_[k] = (!terminated_[k] && episode_steps_[k] >= max_len) ? 1 : 0;
+    truncated_[k] = (time_limit && !terminated_[k] && episode_steps_[k] >= max_len) ? 1 : 0;
   }
 }
 

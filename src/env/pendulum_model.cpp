@@ -67,9 +67,18 @@ PendulumModel::PendulumModel(const ModelOptions& o, const TaskParams& task)
           fmt::format("friction f_rel must be >= 0, got {}", o.friction));
   require(positive_finite(o.friction_eps),
           fmt::format("friction smoothing eps must be > 0, got {}", o.friction_eps));
+  require(o.friction_law == "tanh" || o.friction_law == "linear",
+          fmt::format("friction law must be tanh or linear, got '{}'", o.friction_law));
+  friction_law_ = o.friction_law == "linear" ? FrictionLaw::kLinear : FrictionLaw::kTanh;
+  require(o.integrator == "rk4" || o.integrator == "generalized-alpha",
+          fmt::format("integrator must be rk4 or generalized-alpha, got '{}'", o.integrator));
+  integrator_ = o.integrator == "rk4" ? Integrator::kRk4 : Integrator::kGeneralizedAlpha;
+  require(o.rho_inf >= 0 && o.rho_inf <= 1, fmt::format("rho_inf must be in [0, 1], got {}", o.rho_inf));
   require(o.substeps >= 0 && o.substeps <= 10000,
           fmt::format("substeps must be in 1..10000 (0 = default), got {}", o.substeps));
-  if (options_.substeps == 0) options_.substeps = default_substeps(o.links);
+  // Generalized-alpha: one implicit step per RL step by default, as the paper's Exudyn runs.
+  if (options_.substeps == 0)
+    options_.substeps = integrator_ == Integrator::kRk4 ? default_substeps(o.links) : 1;
   require(positive_finite(o.dt), fmt::format("dt must be > 0, got {}", o.dt));
   require(positive_finite(task.force_max), fmt::format("force range must be > 0, got {}", task.force_max));
   require(positive_finite(task.chi_x), fmt::format("chi_x must be > 0, got {}", task.chi_x));
@@ -162,6 +171,9 @@ std::string PendulumModel::describe() const {
   if (options_.length_scale != 1.0) s += fmt::format(", length x{:g}", options_.length_scale);
   if (options_.mass_scale != 1.0) s += fmt::format(", mass x{:g}", options_.mass_scale);
   if (options_.friction != 0.0) s += fmt::format(", f_rel = {:g}", options_.friction);
+  if (options_.friction != 0.0 && friction_law_ == FrictionLaw::kLinear) s += " (linear law)";
+  if (integrator_ == Integrator::kGeneralizedAlpha)
+    s += fmt::format(", generalized-alpha rho_inf = {:g}", options_.rho_inf);
   return s;
 }
 

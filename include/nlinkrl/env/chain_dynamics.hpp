@@ -9,8 +9,9 @@
 //   -a_k c_k xddot + sum_l b_kl cos(theta_k - theta_l) thetaddot_l
 //                   = Q_k + g a_k s_k - sum_l b_kl sin(theta_k - theta_l) omega_l^2
 // where Q_x = F - k_0 x - d_0 xdot and Q_k = tau_k - tau_{k+1} maps the joint torques
-// tau_j = -k_j phi_j - d_j phidot_j - f_rel m_j g L_j tanh(phidot_j / eps) (acting on the
-// relative angle phi_j) to the absolute angles. The (N+1)x(N+1) mass matrix is symmetric
+// tau_j = -k_j phi_j - d_j phidot_j - f_rel m_j g L_j sgn_eps(phidot_j) (acting on the
+// relative angle phi_j) to the absolute angles; sgn_eps(w) = tanh(w / eps) or, by the linear
+// law, w / eps clipped to [-1, 1]. The (N+1)x(N+1) mass matrix is symmetric
 // positive definite and is solved by an LDL^T factorisation per copy (D_0 = M; the other
 // pivots are inverted once and multiplied); then phiddot_j = thetaddot_j - thetaddot_{j-1}.
 //
@@ -21,7 +22,7 @@
 // does not depend on its position in the batch or on K:
 //   pass 1: sin and cos of the absolute angles with a vectorised Cody-Waite reduction and
 //           fdlibm's polynomials (within 0.8 ulp; libm for |theta| >= 2^16 or non-finite),
-//           into link-major scratch rows; tanh of the friction from libm, copy by copy;
+//           into link-major scratch rows; the friction's sgn_eps, copy by copy;
 //   pass 2: mass matrix, right-hand side and LDL^T solve, fully unrolled for N <= 4 (other N
 //           run the same loops one copy at a time); without springs and friction the torque
 //           terms are compiled out; a batch of one copy has its own variant with constant
@@ -60,7 +61,7 @@ class ChainDynamics {
   const PendulumModel& model_;
   int n_, k_;
   int padded_;                            // K rounded up to whole vector blocks
-  std::vector<double> sin_, cos_, tanh_;  // N x padded_ scratch (link-major)
+  std::vector<double> sin_, cos_, sign_;  // N x padded_ scratch (link-major); sign_: friction's sign(w)
   std::vector<double> lane_consts_;       // model constants, once per vector lane
 };
 

@@ -4,12 +4,14 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <random>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "nlinkrl/env/chain_dynamics.hpp"
+#include "nlinkrl/env/generalized_alpha.hpp"
 #include "nlinkrl/env/pendulum_model.hpp"
 #include "nlinkrl/env/spring_damper_table.hpp"
 #include "nlinkrl/env/spring_dampers.hpp"
@@ -38,13 +40,15 @@ class PendulumBatch {
   // A copy of the coefficients in use: N + 1 of each kind, zeros where none were given.
   SpringDampers spring_dampers() const;
 
-  // Advance every copy by one RL step h with RK4 (model.substeps() steps of h/substeps),
-  // the force on each cart held constant [N]. No reward, no flags, no allocation.
+  // Advance every copy by one RL step h with the model's integrator (model.substeps() steps
+  // of h/substeps of RK4 or generalized-alpha), the force on each cart held constant [N].
+  // No reward, no flags, no allocation.
   void integrate(const double* forces);
 
   // integrate(), then per copy the reward of Eq. 1, the termination flag (|x| > chi_x or
   // any |phi_j| > chi_phi, or a non-finite state) and the truncation flag (episode length
-  // reached without termination). Episode counters advance; nothing is reset here.
+  // reached without termination; never without the task's time limit). Episode counters
+  // advance; nothing is reset here.
   void step(const double* forces);
 
   const Eigen::VectorXd& rewards() const { return reward_; }
@@ -71,6 +75,7 @@ class PendulumBatch {
   int k_;
   Eigen::MatrixXd state_, stage_, k1_, k2_, k3_, k4_;
   ChainDynamics dynamics_;
+  std::optional<GeneralizedAlpha> alpha_;      // its scratch, with that integrator only
   SpringDampers springs_;                      // set by the checked set_spring_dampers
   const SpringDamperTable* table_ = nullptr;   // or a table's row, read in place
   long table_row_ = 0;

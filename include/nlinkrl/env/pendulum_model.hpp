@@ -26,7 +26,13 @@ struct TaskParams {
   int max_episode_steps = 1280;   // = PPO n_steps
   int n_test = 50;                // tests per evaluation
   double x_init = 0.05;           // reset / test initial states uniform in +-x_init
+  bool time_limit = true;         // truncate episodes at max_episode_steps; false: only thresholds end them
 };
+
+// How the joint friction regularises sign(w) near w = 0 (docs/physics.md).
+enum class FrictionLaw { kTanh, kLinear };
+// How an RL step is integrated (docs/physics.md).
+enum class Integrator { kRk4, kGeneralizedAlpha };
 
 // User-facing knobs that build a model (what --links, --length-scale, ... set).
 struct ModelOptions {
@@ -38,8 +44,11 @@ struct ModelOptions {
   double length_scale = 1.0;   // modified environment (paper 3.2)
   double mass_scale = 1.0;     // modified environment (paper 3.2)
   double friction = 0.0;       // f_rel: Coulomb joint torque f_rel*m*g*L
-  double friction_eps = 0.01;  // [rad/s] smoothing of sign(w) as tanh(w/eps)
-  int substeps = 0;            // RK4 steps per RL step of h = 0.02 s; 0 = default_substeps(N)
+  double friction_eps = 0.01;  // [rad/s] regularisation velocity of sign(w)
+  std::string friction_law = "tanh";  // sign(w) as tanh(w/eps) | "linear": w/eps clipped to +-1
+  std::string integrator = "rk4";     // | "generalized-alpha" (implicit, restarted every RL step)
+  double rho_inf = 0.9;        // generalized-alpha spectral radius at infinite frequency, [0, 1]
+  int substeps = 0;            // steps per RL step of h = 0.02 s; 0 = RK4 default_substeps(N), generalized-alpha 1
   double dt = 0.02;            // RL step h [s]
 };
 
@@ -63,6 +72,8 @@ class PendulumModel {
   double cart_mass() const { return options_.cart_mass; }
   double gravity() const { return options_.gravity; }
   int substeps() const { return options_.substeps; }
+  FrictionLaw friction_law() const { return friction_law_; }
+  Integrator integrator() const { return integrator_; }
   double dt() const { return options_.dt; }
 
   // Constant coefficients of the closed-form mass matrix (see chain_dynamics.hpp).
@@ -85,6 +96,8 @@ class PendulumModel {
   ModelOptions options_;
   TaskParams task_;
   int n_ = 1;
+  FrictionLaw friction_law_ = FrictionLaw::kTanh;
+  Integrator integrator_ = Integrator::kRk4;
   std::vector<LinkParams> link_;
   double total_mass_ = 0;
   std::vector<double> a_, b_, friction_torque_;
