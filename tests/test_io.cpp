@@ -79,6 +79,37 @@ TEST_CASE("a saved and reloaded controller gives identical forces", "[io][policy
   }
 }
 
+TEST_CASE("policy metadata: friction law, integrator and time limit; version 1 files read as the defaults", "[io][policy]") {
+  ModelOptions o;
+  o.friction = 0.01;
+  o.friction_law = "linear";
+  o.friction_eps = 0.02;
+  o.integrator = "generalized-alpha";
+  o.rho_inf = 0.8;
+  TaskParams task = PendulumModel::default_task(1);
+  task.time_limit = false;
+  const auto meta = policy_meta(PendulumModel(o, task), "ppo", "continuous");
+  CHECK(meta["format_version"] == 2);  // a version-1 reader must refuse to simulate it
+  const ModelOptions back = model_options_from_meta(meta);
+  CHECK(back.friction_law == "linear");
+  CHECK(back.friction_eps == 0.02);
+  CHECK(back.integrator == "generalized-alpha");
+  CHECK(back.rho_inf == 0.8);
+  CHECK(back.substeps == 1);
+  CHECK_FALSE(task_from_meta(meta).time_limit);
+  // The defaults are written as version 1; a file without the new keys is the default model.
+  auto old = policy_meta(PendulumModel(ModelOptions{}), "ppo", "continuous");
+  CHECK(old["format_version"] == 1);
+  for (const char* key : {"friction_law", "integrator", "rho_inf"}) old["model"].erase(key);
+  old["task"].erase("time_limit");
+  const PendulumModel m = model_from_meta(old);
+  CHECK(m.friction_law() == FrictionLaw::kTanh);
+  CHECK(m.integrator() == Integrator::kRk4);
+  CHECK(m.task().time_limit);
+  old["model"]["integrator"] = 3;
+  CHECK_THAT(one_line([&] { model_from_meta(old); }), Catch::Contains("lacks a valid model.integrator"));
+}
+
 TEST_CASE("bad policy files give one-line errors", "[io][policy][errors]") {
   const std::string dir = temp_dir("badpolicy");
   auto saved = save_one(dir, 1);

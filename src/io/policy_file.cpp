@@ -13,9 +13,10 @@ namespace nlinkrl {
 nlohmann::json policy_meta(const PendulumModel& model, const std::string& kind, const std::string& action) {
   const auto& o = model.options();
   const auto& t = model.task();
+  const bool defaults = o.friction_law == "tanh" && o.integrator == "rk4";
   return {
       {"format", kPolicyFormat},
-      {"format_version", kPolicyFormatVersion},
+      {"format_version", defaults ? 1 : kPolicyFormatVersion},
       {"kind", kind},
       {"action", action},
       {"links", model.links()},
@@ -24,11 +25,13 @@ nlohmann::json policy_meta(const PendulumModel& model, const std::string& kind, 
        {{"links", o.links}, {"cart_mass", o.cart_mass}, {"link_mass", o.link_mass},
         {"link_length", o.link_length}, {"gravity", o.gravity}, {"length_scale", o.length_scale},
         {"mass_scale", o.mass_scale}, {"friction", o.friction}, {"friction_eps", o.friction_eps},
-        {"substeps", o.substeps}, {"dt", o.dt}}},
+        {"friction_law", o.friction_law}, {"substeps", o.substeps}, {"integrator", o.integrator},
+        {"rho_inf", o.rho_inf}, {"dt", o.dt}}},
       {"task",
        {{"force_max", t.force_max}, {"chi_x", t.chi_x}, {"chi_phi", t.chi_phi},
         {"max_test_error", t.max_test_error}, {"w_p", t.w_p}, {"n_learn", t.n_learn},
-        {"max_episode_steps", t.max_episode_steps}, {"n_test", t.n_test}, {"x_init", t.x_init}}},
+        {"max_episode_steps", t.max_episode_steps}, {"n_test", t.n_test}, {"x_init", t.x_init},
+        {"time_limit", t.time_limit}}},
   };
 }
 
@@ -41,6 +44,13 @@ T field(const nlohmann::json& j, const char* section, const char* key) {
   } catch (const nlohmann::json::exception&) {
     throw UserError(fmt::format("policy metadata lacks a valid {}.{}", section, key));
   }
+}
+
+// A field that files of format version 1 do not have: their value is the default.
+template <class T>
+T field_or(const nlohmann::json& j, const char* section, const char* key, T fallback) {
+  if (!j.contains(section) || !j.at(section).contains(key)) return fallback;
+  return field<T>(j, section, key);
 }
 
 }  // namespace
@@ -56,7 +66,10 @@ ModelOptions model_options_from_meta(const nlohmann::json& m) {
   o.mass_scale = field<double>(m, "model", "mass_scale");
   o.friction = field<double>(m, "model", "friction");
   o.friction_eps = field<double>(m, "model", "friction_eps");
+  o.friction_law = field_or<std::string>(m, "model", "friction_law", o.friction_law);
   o.substeps = field<int>(m, "model", "substeps");
+  o.integrator = field_or<std::string>(m, "model", "integrator", o.integrator);
+  o.rho_inf = field_or<double>(m, "model", "rho_inf", o.rho_inf);
   o.dt = field<double>(m, "model", "dt");
   return o;
 }
@@ -72,6 +85,7 @@ TaskParams task_from_meta(const nlohmann::json& m) {
   t.max_episode_steps = field<int>(m, "task", "max_episode_steps");
   t.n_test = field<int>(m, "task", "n_test");
   t.x_init = field<double>(m, "task", "x_init");
+  t.time_limit = field_or<bool>(m, "task", "time_limit", t.time_limit);
   return t;
 }
 

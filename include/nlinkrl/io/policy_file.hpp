@@ -17,7 +17,10 @@
 namespace nlinkrl {
 
 inline constexpr const char* kPolicyFormat = "nlinkrl-policy";
-inline constexpr int kPolicyFormatVersion = 1;
+// Version 2 adds the model's friction_law, integrator and rho_inf; a file is written with the
+// lowest version that can simulate its model (1 for the defaults), so a reader of version 1
+// refuses a file it would evaluate under the wrong law or integrator.
+inline constexpr int kPolicyFormatVersion = 2;
 
 // meta.json for a controller of `model`: kind ("ppo", "lqr", ...), action scheme, extras.
 nlohmann::json policy_meta(const PendulumModel& model, const std::string& kind, const std::string& action);
