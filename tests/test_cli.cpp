@@ -1,6 +1,7 @@
 // The nlinkrl executable as a user runs it: output format and exit codes.
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <utility>
@@ -66,6 +67,55 @@ TEST_CASE("simulate rejects bad input with one line and exit code 2", "[cli][sim
     CHECK(lines(r.out) == 1);
     CHECK(r.out.rfind("nlinkrl: error:", 0) == 0);
   }
+}
+
+TEST_CASE("friction law, integrator and time limit flags: validated, recorded, used", "[cli][train][eval][errors]") {
+  const std::string dir = "/tmp/nlinkrl-test-variants-" + std::to_string(::getpid());
+  std::filesystem::remove_all(dir);
+  const std::string train = "train --links 1 --max-steps 10 --quiet --out /nonexistent/never ";
+  const std::pair<std::string, const char*> bad[] = {
+      {train + "--friction 0.01 --friction-law cubic", "--friction-law"},
+      {train + "--friction 0.01 --friction-eps 0", "friction smoothing eps must be > 0"},
+      {train + "--friction 0.01 --friction-eps nan", "friction smoothing eps must be > 0"},
+      {train + "--friction-eps 0.05", "--friction-eps applies only with joint friction"},
+      {train + "--integrator euler", "--integrator"},
+      {train + "--rho-inf 0.5", "--rho-inf applies only with --integrator generalized-alpha"},
+      {train + "--integrator generalized-alpha --rho-inf 1.5", "rho_inf must be in [0, 1]"},
+      {train + "--time-limit maybe", "--time-limit"},
+      {"simulate --friction 0.01 --friction-law cubic", "--friction-law"},
+      {"simulate --friction-law linear", "--friction-law applies only with joint friction"}};
+  for (const auto& [args, what] : bad) {
+    const auto r = run(args);
+    INFO(args << " -> " << r.out);
+    CHECK(r.code == 2);
+    CHECK(lines(r.out) == 1);
+    CHECK(r.out.rfind("nlinkrl: error:", 0) == 0);
+    CHECK(r.out.find(what) != std::string::npos);
+  }
+  CHECK(lines(run("simulate --integrator generalized-alpha --rho-inf 0.8 --steps 5").out) == 7);
+
+  // A training with every new option: config.toml and the policy carry them to eval.
+  const auto t = run("train --links 1 --seed 0 --max-steps 1280 --quiet --out " + dir +
+                     " --integrator generalized-alpha --rho-inf 0.8 --time-limit off"
+                     " --friction 0.01 --friction-law linear --friction-eps 0.02");
+  REQUIRE(t.code == 0);
+  std::ifstream in(dir + "/config.toml");
+  const std::string config((std::istreambuf_iterator<char>(in)), {});
+  for (const char* line : {"integrator = 'generalized-alpha'", "rho_inf = 0.8", "time_limit = false",
+                           "friction_law = 'linear'", "friction_eps = 0.02"}) {
+    INFO(line);
+    CHECK(config.find(line) != std::string::npos);
+  }
+  const auto e = run("eval " + dir + "/policy.pt --tests 1 --n-eval 50 --json");
+  INFO(e.out);
+  CHECK(e.code == 0);
+  CHECK(e.out.find("f_rel = 0.01 (linear law), generalized-alpha rho_inf = 0.8") != std::string::npos);
+  // Flags override the policy's model; one that would be ignored is an error.
+  const auto rk4 = run("eval " + dir + "/policy.pt --tests 1 --n-eval 50 --json --integrator rk4");
+  CHECK(rk4.code == 0);
+  CHECK(rk4.out.find("generalized-alpha") == std::string::npos);
+  CHECK(run("eval " + dir + "/policy.pt --tests 1 --integrator rk4 --rho-inf 0.5").code == 2);
+  std::filesystem::remove_all(dir);
 }
 
 TEST_CASE("every command has --help", "[cli]") {

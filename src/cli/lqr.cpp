@@ -21,8 +21,9 @@ struct LqrFlags {
   bool check = false;
 };
 
-int run_lqr(const LqrFlags& f) {
+int run_lqr(const LqrFlags& f, const CLI::App& app) {
   use_threads(1);
+  reject_ignored_model_flags(f.model, app);
   if (f.model.links < 1) throw UserError(fmt::format("--links must be >= 1, got {}", f.model.links));
   const PendulumModel model(f.model);
   const LqrDesign d = design_lqr(model, f.weights);
@@ -55,7 +56,7 @@ void add_lqr(CLI::App& root, Runner& run) {
   app->add_option("--q-vel", f->weights.q_vel, "Q weight of the rates")->capture_default_str();
   app->add_option("--r", f->weights.r, "R weight of the force")->capture_default_str();
   app->add_flag("--check", f->check, "run the evaluation protocol on the written file");
-  app->callback([f, &run] { run = [f] { return run_lqr(*f); }; });
+  app->callback([f, app, &run] { run = [f, app] { return run_lqr(*f, *app); }; });
 }
 
 }  // namespace nlinkrl::cli

@@ -21,7 +21,8 @@ struct SimulateOptions {
   int steps = 500;
 };
 
-int run_simulate(const SimulateOptions& o, bool steps_given) {
+int run_simulate(const SimulateOptions& o, bool steps_given, const CLI::App& app) {
+  reject_ignored_model_flags(o.model, app);
   PendulumModel model(o.model);
   const int d = model.state_dim();
   std::vector<double> s0(d, 0.0);
@@ -85,9 +86,9 @@ void add_simulate(CLI::App& root, Runner& run) {
   app->add_option("--force-csv", o->force_csv, "file with one force [N] per line, one line per 0.02 s step")
       ->excludes(force);
   auto* steps = app->add_option("--steps", o->steps, "number of 0.02 s steps")->capture_default_str();
-  app->callback([o, steps, &run] {
+  app->callback([o, steps, app, &run] {
     const bool given = steps->count() > 0;
-    run = [o, given] { return run_simulate(*o, given); };
+    run = [o, given, app] { return run_simulate(*o, given, *app); };
   });
 }
 

@@ -16,7 +16,7 @@ struct TrainFlags {
   ModelOptions model;  // only the flags given are applied over the config
   int links = 1;
   std::uint64_t seed = 0;
-  std::string out, action, config_file, resume;
+  std::string out, action, config_file, resume, time_limit;
   long max_steps = 0;
   int copies = 1, threads = 1;
   CurriculumConfig cl;
@@ -66,10 +66,11 @@ void add_train(CLI::App& root, Runner& run) {
       ->check(CLI::ExistingFile);
   app->add_option("--resume", f->resume, "continue the run in this directory from its last checkpoint")
       ->check(CLI::ExistingDirectory);
-  auto* substeps = app->add_option("--substeps", f->model.substeps, "RK4 steps per 0.02 s step");
-  auto* ls = app->add_option("--length-scale", f->model.length_scale, "scale of every link length");
-  auto* ms = app->add_option("--mass-scale", f->model.mass_scale, "scale of every link mass");
-  auto* fr = app->add_option("--friction", f->model.friction, "Coulomb joint friction f_rel");
+  add_model_options(*app, f->model, false);
+  auto* time_limit = app->add_option("--time-limit", f->time_limit,
+                                     "on: episodes are truncated at max_episode_steps (default); "
+                                     "off: only the thresholds end them")
+                         ->check(CLI::IsMember({"on", "off"}));
   auto* clv = app->add_option("--cl-values", f->cl.values, "curriculum control values c_cart,c_1..c_N (decay to 0)");
   auto* cls = app->add_option("--cl-schedule", f->cl.schedule, "curriculum stages, e.g. \"1,8@5000;0.5,4@9000\"");
   auto* cld = app->add_option("--cl-decay-steps", f->cl.decay_steps, "timestep at which --cl-values reach 0");
@@ -108,10 +109,8 @@ void add_train(CLI::App& root, Runner& run) {
       if (action->count()) c.action = f->action;
       if (max_steps->count()) c.max_steps = f->max_steps;
       if (copies->count()) c.copies = f->copies;
-      if (substeps->count()) c.model.substeps = f->model.substeps;
-      if (ls->count()) c.model.length_scale = f->model.length_scale;
-      if (ms->count()) c.model.mass_scale = f->model.mass_scale;
-      if (fr->count()) c.model.friction = f->model.friction;
+      c.model = model_options_with_flags(c.model, f->model, *app);
+      if (time_limit->count()) c.task.time_limit = f->time_limit == "on";
       if (clv->count()) c.curriculum.values = f->cl.values;
       if (cls->count()) c.curriculum.schedule = f->cl.schedule;
       if (cld->count()) c.curriculum.decay_steps = f->cl.decay_steps;
