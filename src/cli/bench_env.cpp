@@ -30,9 +30,10 @@ std::vector<double> random_forces(int count, double f_max) {
   return f;
 }
 
-void bench_nlinkrl(benchmark::State& st, int links, int copies) {
+void bench_nlinkrl(benchmark::State& st, int links, int copies, const std::string& integrator) {
   ModelOptions mo;
   mo.links = links;
+  mo.integrator = integrator;
   PendulumModel model(mo);
   PendulumBatch batch(model, copies, 1);
   batch.reset_all();
@@ -46,8 +47,9 @@ void bench_nlinkrl(benchmark::State& st, int links, int copies) {
   }
   st.counters["steps_per_s"] = benchmark::Counter(static_cast<double>(st.iterations()) * copies,
                                                   benchmark::Counter::kIsRate);
-  st.counters["rk4_steps_per_s"] = benchmark::Counter(
-      static_cast<double>(st.iterations()) * copies * model.substeps(), benchmark::Counter::kIsRate);
+  if (model.integrator() == Integrator::kRk4)
+    st.counters["rk4_steps_per_s"] = benchmark::Counter(
+        static_cast<double>(st.iterations()) * copies * model.substeps(), benchmark::Counter::kIsRate);
 }
 
 #ifdef NLINKRL_HAVE_MUJOCO
@@ -96,8 +98,13 @@ void register_env_benchmarks() {
       register_bench(fmt::format("env/nlinkrl/links:{}/copies:{}", links, copies),
                      {{"bench", "env"}, {"impl", "nlinkrl"}, {"links", links}, {"copies", copies},
                       {"substeps", substeps}, {"threads", 1}},
-                     [links, copies](benchmark::State& st) { bench_nlinkrl(st, links, copies); });
+                     [links, copies](benchmark::State& st) { bench_nlinkrl(st, links, copies, "rk4"); });
     }
+    // One implicit step per 0.02 s (docs/physics.md): Newton iterations instead of substeps.
+    register_bench(fmt::format("env/nlinkrl-generalized-alpha/links:{}/copies:1", links),
+                   {{"bench", "env"}, {"impl", "nlinkrl"}, {"integrator", "generalized-alpha"},
+                    {"links", links}, {"copies", 1}, {"substeps", 1}, {"threads", 1}},
+                   [links](benchmark::State& st) { bench_nlinkrl(st, links, 1, "generalized-alpha"); });
 #ifdef NLINKRL_HAVE_MUJOCO
     register_bench(fmt::format("env/mujoco/links:{}", links),
                    {{"bench", "env"}, {"impl", "mujoco-" + std::string(mj_versionString())},
