@@ -130,6 +130,24 @@ decay_steps = 5000
   CHECK(ranges.cell(0).config.seed == 0);  // no seed axis: the config's seed
 }
 
+TEST_CASE("the four-variant Table 4 spec: time limit and integrator as axes", "[sweep]") {
+  const auto spec = SweepSpec::from_file(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/table4_variants.toml");
+  REQUIRE(spec.size() == 3 * 2 * 2 * 30);
+  CHECK(spec.axis_columns() == std::vector<std::string>{"model.links", "task.time_limit", "model.integrator", "seed"});
+  const auto first = spec.cell(0), last = spec.cell(spec.size() - 1);
+  CHECK(first.labels == std::vector<std::string>{"1", "true", "rk4", "0"});
+  CHECK(first.config.task.time_limit);
+  CHECK(first.config.model.integrator == "rk4");
+  CHECK(last.labels == std::vector<std::string>{"3", "false", "generalized-alpha", "29"});
+  CHECK_FALSE(last.config.task.time_limit);
+  CHECK(last.config.model.integrator == "generalized-alpha");
+  CHECK(last.config.model.links == 3);
+  CHECK(last.config.rollout_steps() == 2048);  // n_steps stays n_episode,max without a time limit
+  // The baseline cell is table4_more_seeds.toml's training exactly.
+  const auto more = SweepSpec::from_file(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/table4_more_seeds.toml");
+  CHECK(spec.cell(30 * 4 + 7).config.to_toml() == more.cell(30 + 7).config.to_toml());  // 2 links, seed 7
+}
+
 TEST_CASE("bad specs give one-line errors naming the problem", "[sweep][errors]") {
   CHECK_THAT(spec_error("[sweeps]\ncases = 2\n"), Catch::Contains("unknown key 'sweeps'"));
   CHECK_THAT(spec_error("[sweep]\ncase = 2\n"), Catch::Contains("unknown key [sweep] case"));
