@@ -292,3 +292,20 @@ TEST_CASE("train --resume of a run from before the choice continues with 'state'
   CHECK(nlohmann::json::parse(read_text(dir + "/summary.json")).at("test_error") == "state");
   CHECK_THAT(read_text(dir + "/config.toml"), Catch::Contains("\ntest_error = 'state'"));
 }
+
+TEST_CASE("an unknown command is named, with the nearest one; --version says what was built", "[cli][errors]") {
+  const auto typo = run("trian --links 1");
+  CHECK(typo.code == 2);
+  CHECK(lines(typo.out) == 1);
+  CHECK(typo.out.find("unknown command 'trian'; did you mean 'train'?") != std::string::npos);
+  const auto far = run("frobnicate");
+  CHECK(far.code == 2);
+  CHECK(lines(far.out) == 1);
+  CHECK(far.out.find("unknown command 'frobnicate'") != std::string::npos);
+  CHECK(far.out.find("did you mean") == std::string::npos);  // nothing is near it
+  const auto version = run("--version");
+  CHECK(version.code == 0);
+  CHECK(version.out.rfind("nlinkrl 0.1.0 (commit ", 0) == 0);
+  CHECK(version.out.find(" build, ") != std::string::npos);
+  CHECK(version.out.find(" ISA)") != std::string::npos);
+}
