@@ -11,11 +11,11 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 # A training is a function of its config and seed on every machine: its arithmetic runs in
 # code whose order of operations is ours (util/fixed_math, util/fixed_dense, the env), never
 # contracted into fused multiply-adds. The default build is portable (the compiler's x86-64
-# baseline). NLINKRL_ISA names a fixed instruction-set level for speed (x86-64-v3: AVX2);
-# trainings are bit-identical to the portable build's (tests/test_determinism.cpp's golden rows
-# hold for both). -march=native (NLINKRL_NATIVE) is for benchmarks of one machine only.
+# baseline). NLINKRL_ISA names a fixed instruction-set level for speed (x86-64-v3: AVX2).
+# A -march=native build gave the portable build's golden rows (tests/test_determinism.cpp), so
+# the ISA changes no training; native binaries run only on CPUs like the build machine.
 set(NLINKRL_ISA "" CACHE STRING "instruction-set level, e.g. x86-64-v3 (empty: the compiler's default)")
-option(NLINKRL_NATIVE "compile for the build machine's CPU (-march=native); results stay bit-identical but the build runs only on CPUs like this one" OFF)
+option(NLINKRL_NATIVE "compile for the build machine's CPU (-march=native); the binary runs only on CPUs like this one" OFF)
 add_compile_options(-ffp-contract=off)
 if(NLINKRL_NATIVE)
   message(WARNING "NLINKRL_NATIVE: the binary runs only on CPUs with this machine's instruction set")
