@@ -8,7 +8,6 @@
 namespace nlinkrl {
 namespace {
 
-
 std::vector<ActorCritic::Layer> layout(std::int64_t& offset, int in, int hidden, int out) {
   std::vector<ActorCritic::Layer> layers;
   const int sizes[4] = {in, hidden, hidden, out};

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <optional>
 #include <vector>
 
 #include "nlinkrl/rl/action_head.hpp"
@@ -86,10 +87,11 @@ PpoLosses ppo_gradient(const ActorCritic& policy, const Eigen::Ref<const Eigen::
   for (int i = 0; i < B; ++i) {
     float log_prob, entropy, z = 0;
     const int a = actions[i] > 0.5f ? 1 : 0;
+    std::optional<TwoWayHead> head;  // discrete only: built once per sample
     if (discrete) {
-      const TwoWayHead head(actor.out(0, i), actor.out(1, i));
-      log_prob = head.log_prob(a);
-      entropy = head.entropy();
+      head.emplace(actor.out(0, i), actor.out(1, i));
+      log_prob = head->log_prob(a);
+      entropy = head->entropy();
     } else {
       z = gauss.z(actions[i], actor.out(0, i));
       log_prob = gauss.log_prob(z);
@@ -101,9 +103,8 @@ PpoLosses ppo_gradient(const ActorCritic& policy, const Eigen::Ref<const Eigen::
     const float s1 = adv[i] * ratio, s2 = adv[i] * clipped;
     const float g_logp = s1 <= s2 ? -adv[i] * ratio * inv_b : 0.0f;
     if (discrete) {
-      const TwoWayHead head(actor.out(0, i), actor.out(1, i));
       for (int j = 0; j < 2; ++j)  // L_ent = -mean H
-        d_out(j, i) = g_logp * head.dlogp_dlogit(a, j) - ent * inv_b * head.dentropy_dlogit(j);
+        d_out(j, i) = g_logp * head->dlogp_dlogit(a, j) - ent * inv_b * head->dentropy_dlogit(j);
     } else {
       d_out(0, i) = g_logp * gauss.dlogp_dmean(z);
       d_log_std += g_logp * GaussianHead::dlogp_dlog_std(z);
