@@ -11,38 +11,15 @@
 #include <nlohmann/json.hpp>
 
 #include "nlinkrl/io/policy_file.hpp"
+#include "cli_run.hpp"
 #include "temp_dir.hpp"
 
 namespace {
 
-struct Result {
-  int code;
-  std::string out;
-};
-
-Result run(const std::string& args) {
-  const std::string cmd = std::string(NLINKRL_BINARY) + " " + args + " 2>&1";
-  Result r{-1, ""};
-  FILE* p = popen(cmd.c_str(), "r");
-  REQUIRE(p != nullptr);
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-int lines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  return std::string((std::istreambuf_iterator<char>(in)), {});
-}
+using Result = nlinkrl::test::CliResult;
+Result run(const std::string& args) { return nlinkrl::test::run_cli(args); }
+int lines(const std::string& s) { return nlinkrl::test::count_lines(s); }
+using nlinkrl::test::read_text;
 
 const char* kNoCriterionNote = "policy has no recorded test_error; using the paper's 'positions'";
 
@@ -83,7 +60,7 @@ TEST_CASE("simulate rejects bad input with one line and exit code 2", "[cli][sim
 TEST_CASE("friction law, integrator and time limit flags: validated, recorded, used", "[cli][train][eval][errors]") {
   const std::string dir = "/tmp/nlinkrl-test-variants-" + std::to_string(::getpid());
   std::filesystem::remove_all(dir);
-  const std::string train = "train --links 1 --max-steps 10 --quiet --out /nonexistent/never ";
+  const std::string train = "train --links 1 --max-steps 1280 --quiet --out /nonexistent/never ";
   const std::pair<std::string, const char*> bad[] = {
       {train + "--friction 0.01 --friction-law cubic", "--friction-law"},
       {train + "--friction 0.01 --friction-eps 0", "friction smoothing eps must be > 0"},
@@ -163,7 +140,7 @@ TEST_CASE("train rejects curriculum flags the curriculum would ignore", "[cli][t
       {"--cl-values 1,0.8 --cl-decay-steps 7000 --cl-floor 0.1", "--cl-floor"},
       {"--cl-schedule 1,8@5000 --cl-decay-steps 7000", "--cl-decay-steps"}};
   for (const auto& [flags, name] : cases) {
-    const auto r = run(std::string("train --links 1 --max-steps 10 --quiet --out /nonexistent/never ") + flags);
+    const auto r = run(std::string("train --links 1 --max-steps 1280 --quiet --out /nonexistent/never ") + flags);
     INFO(flags << " -> " << r.out);
     CHECK(r.code == 2);
     CHECK(lines(r.out) == 1);
@@ -178,11 +155,11 @@ TEST_CASE("test-error flag and config key take positions or state, anything else
   const std::string policy = std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt";
   std::ofstream(dir + "/bad.toml") << "[eval]\ntest_error = \"both\"\n";
   const std::pair<std::string, const char*> cases[] = {
-      {"train --links 1 --max-steps 10 --quiet --out /nonexistent/never --test-error both", "--test-error"},
+      {"train --links 1 --max-steps 1280 --quiet --out /nonexistent/never --test-error both", "--test-error"},
       {"eval " + policy + " --test-error both", "--test-error"},
       {"zone " + policy + " --no-plot --out /nonexistent/never --test-error both", "--test-error"},
       {"lqr --out /nonexistent/never.pt --test-error both", "--test-error"},
-      {"train --config " + dir + "/bad.toml --max-steps 10 --quiet --out /nonexistent/never", "eval.test_error"}};
+      {"train --config " + dir + "/bad.toml --max-steps 1280 --quiet --out /nonexistent/never", "eval.test_error"}};
   for (const auto& [args, name] : cases) {
     const auto r = run(args);
     INFO(args << " -> " << r.out);

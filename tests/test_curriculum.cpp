@@ -153,7 +153,7 @@ TEST_CASE("schedule validation names the problem", "[curriculum]") {
   CHECK_THROWS_WITH(Schedule::parse("1,8,3@5000", 1), Contains("needs 2 values"));
   CHECK_THROWS_WITH(Schedule::parse("1,8@5000;0.5@9000", 1), Contains("stage 2"));
   CHECK_THROWS_WITH(Schedule::parse("1,-8@5000", 1), Contains("-8"));
-  CHECK_THROWS_WITH(Schedule::parse("1,-8@5000", 1), Contains(">= 0"));
+  CHECK_THROWS_WITH(Schedule::parse("1,-8@5000", 1), Contains("must be in 0..1e6"));
   CHECK_THROWS_WITH(Schedule::parse("1,8@0", 1), Contains("decay step must be > 0"));
   CHECK_THROWS_WITH(Schedule::parse("1,8@-10", 1), Contains("-10"));
   CHECK_THROWS_WITH(Schedule::parse("", 1), Contains("empty"));

@@ -60,7 +60,7 @@ const char* kTinySpec = R"(
 [sweep]
 cases = 2
 [fixed.run]
-max_steps = 1024
+max_steps = 2560
 checkpoint_every = 1
 [fixed.eval]
 reeval_sets = 0
@@ -102,7 +102,7 @@ TEST_CASE("a spec's grid: cases innermost, patterns and ranges expanded", "[swee
   CHECK(c7.config.curriculum.values == "1,1");
   CHECK(c7.config.curriculum.decay_steps == 1000);
   CHECK(c7.config.seed == 1);
-  CHECK(c7.config.max_steps == 1024);
+  CHECK(c7.config.max_steps == 2560);
   CHECK(c7.config.eval.reeval_sets == 0);
 
   const auto ranges = SweepSpec::from_string(R"(
@@ -157,7 +157,7 @@ TEST_CASE("bad specs give one-line errors naming the problem", "[sweep][errors]"
   CHECK_THAT(spec_error("[[axis]]\nkey = \"decay_steps\"\nrange = { start = 10, stop = 5, step = 1 }\n"),
              Catch::Contains("below start"));
   CHECK_THAT(spec_error("[[axis]]\nkey = \"decay_steps\"\nrange = { start = 1, stop = 5, step = 0 }\n"),
-             Catch::Contains("step must be > 0"));
+             Catch::Contains("step must be a finite number > 0"));
   CHECK_THAT(spec_error("[[axis]]\nkey = \"decay_steps\"\nrange = { start = 1, stop = 5 }\n"),
              Catch::Contains("exactly one of step or count"));
   CHECK_THAT(spec_error("[[axis]]\nkey = \"values\"\npattern = \"1,n\"\n"), Catch::Contains("pattern and n"));

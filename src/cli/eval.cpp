@@ -35,7 +35,15 @@ int run_eval(const EvalFlags& f, const CLI::App& app) {
   if (app.count("--max-test-error")) task.max_test_error = f.max_test_error;
   if (app.count("--x-init")) task.x_init = f.x_init;
   if (app.count("--tests")) task.n_test = f.tests;
-  if (task.n_test < 1) throw UserError(fmt::format("--tests must be >= 1, got {}", task.n_test));
+  // Caps: the tests' states and errors are held in memory, and each test runs n_eval steps.
+  if (task.n_test < 1 || task.n_test > 1000000)
+    throw UserError(fmt::format("--tests must be in 1..1000000, got {}", task.n_test));
+  if (app.count("--required") && (f.required < 1 || f.required > task.n_test))
+    throw UserError(fmt::format("--required must be in 1..{} (the number of tests), got {}", task.n_test, f.required));
+  if (f.n_eval < 4 || f.n_eval > 10000000)
+    throw UserError(fmt::format("--n-eval must be in 4..10000000 steps, got {}", f.n_eval));
+  if (f.dump_count < 1 || f.dump_count > 1000000)
+    throw UserError(fmt::format("--dump-count must be in 1..1000000, got {}", f.dump_count));
   const PendulumModel model(mo, task);
   PolicyController pc =
       make_policy_controller(loaded, f.torchscript ? ForwardPath::kTorchScript : ForwardPath::kFast);
@@ -63,7 +71,6 @@ int run_eval(const EvalFlags& f, const CLI::App& app) {
   p.n_eval = f.n_eval;
   p.required = f.required;
   if (p.required > p.n_test) throw UserError(fmt::format("--required ({}) exceeds --tests ({})", p.required, p.n_test));
-  if (p.n_eval < 4) throw UserError(fmt::format("--n-eval must be >= 4, got {}", p.n_eval));
   p.test_error = policy_test_error(loaded.meta, f.test_error, app);  // after the input checks: bad input stays one line
   const EvalResult r = evaluate(model, controller, p, f.seed);
   if (f.json) {

@@ -1,5 +1,7 @@
 // nlinkrl: one executable, git-style subcommands (DESIGN.md "Layout").
 #include <algorithm>
+#include <cerrno>
+#include <cstdlib>
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -7,6 +9,7 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "commands.hpp"
 #include "nlinkrl/util/error.hpp"
@@ -33,6 +36,65 @@ size_t edit_distance(const std::string& a, const std::string& b) {
   return row[b.size()];
 }
 
+// Integer options take exactly a decimal whole number their type can hold: CLI11 alone lets
+// "-1" become 2^64-1 for an unsigned option and saturates a signed 64-bit one.
+void make_integer_options_strict(CLI::App& app) {
+  for (CLI::Option* opt : app.get_options()) {
+    const std::string type = opt->get_type_name();
+    if (type != "INT" && type != "UINT") continue;
+    const bool is_unsigned = type == "UINT";
+    opt->check(CLI::Validator(
+        [is_unsigned](std::string& token) -> std::string {
+          const char* range = is_unsigned ? "0..18446744073709551615" : "-9223372036854775808..9223372036854775807";
+          const std::string bad = "'" + token + "' is not a whole number in " + range;
+          const size_t digits_from = !is_unsigned && !token.empty() && token[0] == '-' ? 1 : 0;
+          if (token.size() == digits_from) return bad;
+          for (size_t i = digits_from; i < token.size(); ++i)
+            if (token[i] < '0' || token[i] > '9') return bad;
+          errno = 0;
+          if (is_unsigned) std::strtoull(token.c_str(), nullptr, 10);
+          else std::strtoll(token.c_str(), nullptr, 10);
+          return errno == ERANGE ? bad : std::string();
+        },
+        "", "whole number"));
+  }
+  for (CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) make_integer_options_strict(*sub);
+}
+
+// An error line shows the user's bytes, not raw control characters or broken UTF-8: those
+// become \xNN.
+std::string printable(const std::string& s) {
+  std::string out;
+  for (size_t i = 0; i < s.size();) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    size_t len = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
+    bool ok = len > 0 && i + len <= s.size() && (len > 1 || (c >= 0x20 && c != 0x7f) || c == '\t');
+    for (size_t k = 1; ok && k < len; ++k) ok = (static_cast<unsigned char>(s[i + k]) & 0xC0) == 0x80;
+    if (ok) {
+      out.append(s, i, len);
+      i += len;
+    } else {
+      out += fmt::format("\\x{:02x}", c);
+      ++i;
+    }
+  }
+  return out;
+}
+
+int fail(const std::string& message, int code = 2) {
+  fmt::print(stderr, "nlinkrl: {}\n", printable(message));
+  return code;
+}
+
+// Output that cannot be written is a failed command (`eval --json > /dev/full`).
+int finish(int code) {
+  if (std::fflush(stdout) != 0 || std::ferror(stdout)) {
+    const int err = errno;
+    return fail(fmt::format("error: cannot write the standard output: {}", std::strerror(err)));
+  }
+  return code;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -50,6 +112,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version",
                        fmt::format("nlinkrl {} (commit {}, {} build, {} ISA)", NLINKRL_VERSION, git_commit(),
                                    NLINKRL_BUILD_TYPE, NLINKRL_ISA_NAME));
+  make_integer_options_strict(app);
   // A first word that is no command: name it and suggest the nearest (CLI11 would only say
   // that a subcommand is required).
   if (argc >= 2 && argv[1][0] != '-') {
@@ -64,31 +127,33 @@ int main(int argc, char** argv) {
       const size_t d = edit_distance(word, sub->get_name());
       if (d < best) best = d, nearest = sub->get_name();
     }
-    if (best != 0) {
-      fmt::print(stderr, "nlinkrl: error: unknown command '{}'; {}\n", word,
-                 best <= 2 ? fmt::format("did you mean '{}'?", nearest) : "see 'nlinkrl --help'");
-      return 2;
-    }
+    if (best != 0)
+      return fail(fmt::format("error: unknown command '{}'; {}", word,
+                              best <= 2 ? fmt::format("did you mean '{}'?", nearest) : "see 'nlinkrl --help'"));
   }
   try {
     app.parse(argc, argv);
-    return run ? run() : 0;
+    return finish(run ? run() : 0);
   } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
+    return finish(app.exit(e));
   } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
+    return finish(app.exit(e));
   } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() == 0) return app.exit(e);
-    fmt::print(stderr, "nlinkrl: error: {}\n", e.what());
-    return 2;
+    if (e.get_exit_code() == 0) return finish(app.exit(e));
+    return fail(fmt::format("error: {}", e.what()));
   } catch (const UserError& e) {
-    fmt::print(stderr, "nlinkrl: error: {}\n", e.what());
-    return 2;
+    return fail(fmt::format("error: {}", e.what()));
+  } catch (const std::bad_alloc&) {
+    // Every size a user gives is capped, so this is a machine without the memory for the input.
+    return fail("error: out of memory: the input asks for more memory than this machine has");
+  } catch (const nlohmann::json::exception& e) {
+    // A JSON file of the wrong shape that a reader did not check field by field.
+    return fail(fmt::format("error: a JSON input has the wrong shape: {}", e.what()));
   } catch (const std::exception& e) {
     const std::string what = e.what();  // LibTorch appends a backtrace: keep the first line
     const auto first = what.find_first_not_of("\n");
-    fmt::print(stderr, "nlinkrl: internal error: {}\n",
-               first == std::string::npos ? what : what.substr(first, what.find('\n', first) - first));
-    return 1;
+    return fail(fmt::format("internal error: {}",
+                            first == std::string::npos ? what : what.substr(first, what.find('\n', first) - first)),
+                1);
   }
 }

@@ -96,12 +96,19 @@ void add_train(CLI::App& root, Runner& run) {
       std::string dir = f->out;
       TrainConfig c;
       if (!f->resume.empty()) {
+        // A resumed run is the run its config.toml describes: a flag that would change it (or
+        // write it elsewhere) is refused, never silently dropped. Only the budget may grow
+        // (--max-steps: the same run, continued further, and config.toml records it).
+        for (const CLI::Option* o : app->get_options())
+          if (o->count() > 0 && o->get_name() != "--resume" && o->get_name() != "--quiet" &&
+              o->get_name() != "--threads" && o->get_name() != "--max-steps")
+            throw UserError(fmt::format("{} cannot be given with --resume: the run continues as its config.toml "
+                                        "says (only --max-steps, --threads and --quiet may be added)",
+                                        o->get_name()));
         dir = f->resume;
         const std::string file = dir + "/config.toml";
         if (!std::filesystem::exists(file)) throw UserError(fmt::format("'{}' has no config.toml", dir));
         c = TrainConfig::from_toml_file(file);
-        if (links->count() && f->links != c.model.links)
-          throw UserError("--links cannot change on --resume");
         // A run started before the choice existed was judged on the full state; it goes on so.
         if (!test_error->count() && !toml::parse_file(file).at_path("eval.test_error")) {
           c.eval.test_error = test_error_name(TestError::kState);

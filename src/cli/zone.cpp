@@ -1,5 +1,7 @@
 // nlinkrl zone: stability zones (paper 3.1-3.2, Figs. 5-6) of a policy file: a grid over two
 // state components, tests_per_cell tests of the 2.3 protocol per cell; CSV + JSON + PNG.
+#include <cmath>
+#include <fstream>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -41,22 +43,33 @@ std::vector<std::string> split(const std::string& s, char sep) {
   return out;
 }
 
+// Caps that keep a zone within memory and a human lifetime: a million cells, a million
+// tests per cell, 10^7 steps per test (each a stated limit, not an allocation failure).
+constexpr int kMaxGridSide = 10000;
+constexpr long kMaxCells = 1000000;
+constexpr int kMaxTestsPerCell = 1000000;
+
 void parse_grid(const std::string& g, int& nx, int& ny) {
-  const auto parts = split(g, 'x');
   auto cells = [&](const std::string& t) {
     const double v = parse_double(t, "--grid");
-    if (v < 1 || v != static_cast<int>(v) || v > 100000)
+    if (v < 1 || v != std::floor(v))
       throw UserError(fmt::format("--grid: '{}' is not a positive whole number of cells", t));
+    if (v > kMaxGridSide)
+      throw UserError(fmt::format("--grid: {} cells on one side is above the limit of {}", t, kMaxGridSide));
     return static_cast<int>(v);
   };
-  if (parts.size() == 1) {
-    nx = ny = cells(parts[0]);
-  } else if (parts.size() == 2) {
-    nx = cells(parts[0]);
-    ny = cells(parts[1]);
-  } else {
+  const auto x = g.find('x');
+  if (x == std::string::npos) {
+    nx = ny = cells(g);
+  } else if (x == 0 || x + 1 == g.size() || g.find('x', x + 1) != std::string::npos) {
     throw UserError(fmt::format("--grid: '{}' is not NXxNY (e.g. 41x41)", g));
+  } else {
+    nx = cells(g.substr(0, x));
+    ny = cells(g.substr(x + 1));
   }
+  if (static_cast<long>(nx) * ny > kMaxCells)
+    throw UserError(fmt::format("--grid: {}x{} = {} cells is above the limit of {}", nx, ny,
+                                static_cast<long>(nx) * ny, kMaxCells));
 }
 
 struct Range {
@@ -76,9 +89,32 @@ std::map<std::string, Range> parse_ranges(const std::string& text, const Pendulu
     Range r{parse_double(item.substr(eq + 1, colon - eq - 1), "--range " + name),
             parse_double(item.substr(colon + 1), "--range " + name)};
     if (!(r.lo < r.hi)) throw UserError(fmt::format("--range: empty range for {}: {:g}:{:g} (need lo < hi)", name, r.lo, r.hi));
-    out[name] = r;
+    // A state far outside any threshold is a failed test at once; beyond 1e6 the cell
+    // centres themselves lose meaning (and hi - lo overflows near 1e308).
+    if (std::fabs(r.lo) > 1e6 || std::fabs(r.hi) > 1e6)
+      throw UserError(fmt::format("--range: {} range {:g}:{:g} is outside -1e6..1e6", name, r.lo, r.hi));
+    if (!out.emplace(name, r).second) throw UserError(fmt::format("--range: '{}' is given twice", name));
   }
   return out;
+}
+
+// The zone.csv to overlay on the map AN x BN: --overlay names a zone.csv or a zone directory
+// (with one subdirectory per map when it holds several). Anything else is an error.
+std::string overlay_for(const std::string& given, const std::string& an, const std::string& bn) {
+  if (given.empty()) return given;
+  std::string path = given;
+  if (fs::is_directory(path)) {
+    const fs::path sub = fs::path(path) / (an + "_" + bn) / "zone.csv";
+    path = fs::exists(sub) ? sub.string() : (fs::path(path) / "zone.csv").string();
+  }
+  if (!fs::exists(path)) throw UserError(fmt::format("--overlay: '{}' does not exist", path));
+  std::ifstream in(path, std::ios::binary);
+  std::string header;
+  std::getline(in, header);
+  const std::string tail = ",tests,passed,fraction";
+  if (header.size() <= tail.size() || header.compare(header.size() - tail.size(), tail.size(), tail) != 0)
+    throw UserError(fmt::format("--overlay: '{}' is not a zone.csv (nlinkrl zone's output)", path));
+  return path;
 }
 
 std::string quote(const std::string& s) {
@@ -110,6 +146,11 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
   if (app.count("--x-init")) task.x_init = f.x_init;
   const PendulumModel model(mo, task);
   if (f.threads < 1 || f.threads > 64) throw UserError(fmt::format("--threads must be in 1..64, got {}", f.threads));
+  if (f.tests_per_cell < 1 || f.tests_per_cell > kMaxTestsPerCell)
+    throw UserError(fmt::format("--tests-per-cell must be in 1..{}, got {}", kMaxTestsPerCell, f.tests_per_cell));
+  if (f.n_eval < 1 || f.n_eval > 10000000)
+    throw UserError(fmt::format("--n-eval must be in 1..10000000 steps, got {}", f.n_eval));
+  if (f.batch < 1 || f.batch > 1000000) throw UserError(fmt::format("--batch must be in 1..1000000, got {}", f.batch));
 
   // The maps to draw.
   std::vector<std::pair<std::string, std::string>> maps;
@@ -172,6 +213,7 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
   }
   const TestError criterion = policy_test_error(loaded.meta, f.test_error, app);
 
+  for (auto& [spec, dir] : zones) overlay_for(f.overlay, spec.axis[0].name, spec.axis[1].name);  // before any work
   for (auto& [spec, dir] : zones) {
     spec.protocol.test_error = criterion;
     const std::string& an = spec.axis[0].name;
@@ -181,16 +223,10 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
                f.policy, model.describe(), nx, ny, spec.tests_per_cell, test_error_name(criterion), controllers.size());
     fmt::print("  {}\n", forward_path);
     std::fflush(stdout);
+    const std::string overlay = overlay_for(f.overlay, an, bn);
     const ZoneResult r = run_zone(model, spec, controllers);
     const double area = zone_area(spec, r, 0.9);
     write_file_atomic((dir / "zone.csv").string(), zone_csv(spec, r));
-
-    std::string overlay = f.overlay;
-    if (!overlay.empty() && fs::is_directory(overlay)) {
-      const fs::path sub = fs::path(overlay) / (an + "_" + bn) / "zone.csv";
-      overlay = fs::exists(sub) ? sub.string() : (fs::path(overlay) / "zone.csv").string();
-    }
-    if (!overlay.empty() && !fs::exists(overlay)) throw UserError(fmt::format("--overlay: '{}' does not exist", overlay));
 
     int cells_90 = 0;
     for (int c = 0; c < nx * ny; ++c) cells_90 += r.passed[c] >= 0.9 * r.tests_per_cell;

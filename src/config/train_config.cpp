@@ -1,6 +1,10 @@
 #include "nlinkrl/config/train_config.hpp"
 
+#include <cctype>
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
+#include <limits>
 #include <functional>
 #include <sstream>
 #include <variant>
@@ -91,11 +95,33 @@ std::string where(const std::string& path, const char* section, const char* key)
   return fmt::format("{}: [{}] {}", path, section, key);
 }
 
+// A TOML integer into its real type: a value the type cannot hold is an error, never a wrap.
 template <class T>
 T integer(const toml::node& n, const std::string& at) {
   auto v = n.value<std::int64_t>();
   if (!v || !n.is_integer()) throw UserError(fmt::format("{} must be an integer", at));
+  if (*v < static_cast<std::int64_t>(std::numeric_limits<T>::min()) ||
+      *v > static_cast<std::int64_t>(std::numeric_limits<T>::max()))
+    throw UserError(fmt::format("{} = {} is out of range ({}..{})", at, *v, std::numeric_limits<T>::min(),
+                                std::numeric_limits<T>::max()));
   return static_cast<T>(*v);
+}
+
+// Seeds are 0..2^64-1; TOML integers stop at 2^63-1, so larger seeds are written (and read)
+// as a decimal string.
+std::uint64_t unsigned64(const toml::node& n, const std::string& at) {
+  if (n.is_string()) {
+    const std::string t = *n.value<std::string>();
+    errno = 0;
+    char* end = nullptr;
+    const unsigned long long v = t.empty() || t[0] == '-' || t[0] == '+' || t[0] == ' ' ? 0 : std::strtoull(t.c_str(), &end, 10);
+    if (t.empty() || end != t.c_str() + t.size() || errno == ERANGE || !std::isdigit(static_cast<unsigned char>(t[0])))
+      throw UserError(fmt::format("{} = \"{}\" is not a whole number in 0..18446744073709551615", at, t));
+    return v;
+  }
+  const auto v = integer<std::int64_t>(n, at);
+  if (v < 0) throw UserError(fmt::format("{} = {} is out of range (0..18446744073709551615)", at, v));
+  return static_cast<std::uint64_t>(v);
 }
 
 void assign(const Field& f, const toml::node& n, const std::string& path) {
@@ -115,9 +141,7 @@ void assign(const Field& f, const toml::node& n, const std::string& path) {
           if (!n.is_string()) throw UserError(fmt::format("{} must be a string", at));
           *p = *n.value<std::string>();
         } else if constexpr (std::is_same_v<T, std::uint64_t>) {
-          const auto v = integer<std::int64_t>(n, at);
-          if (v < 0) throw UserError(fmt::format("{} must be >= 0", at));
-          *p = static_cast<std::uint64_t>(v);
+          *p = unsigned64(n, at);
         } else {
           *p = integer<T>(n, at);
         }
@@ -198,36 +222,56 @@ std::vector<std::string> TrainConfig::keys() {
 void TrainConfig::validate() const {
   PendulumModel check(model, task);  // model and task ranges
   const auto& p = ppo;
-  require(p.learning_rate > 0 && std::isfinite(p.learning_rate),
-          fmt::format("ppo.learning_rate must be > 0, got {}", p.learning_rate));
-  require(p.n_steps >= 0, fmt::format("ppo.n_steps must be >= 0, got {}", p.n_steps));
-  require(p.batch_size >= 2, fmt::format("ppo.batch_size must be >= 2, got {}", p.batch_size));
-  require(p.n_epochs >= 1, fmt::format("ppo.n_epochs must be >= 1, got {}", p.n_epochs));
+  // Upper bounds are stated limits: beyond them a training diverges to NaN or cannot be held
+  // in memory (a rollout is n_steps x copies transitions).
+  require(p.learning_rate > 0 && p.learning_rate <= 1,
+          fmt::format("ppo.learning_rate must be in (0, 1], got {}", p.learning_rate));
+  require(p.n_steps >= 0 && p.n_steps <= 1000000,
+          fmt::format("ppo.n_steps must be in 0..1000000 (0: max_episode_steps), got {}", p.n_steps));
+  require(p.batch_size >= 2 && p.batch_size <= 10000000,
+          fmt::format("ppo.batch_size must be in 2..10000000, got {}", p.batch_size));
+  require(p.n_epochs >= 1 && p.n_epochs <= 10000, fmt::format("ppo.n_epochs must be in 1..10000, got {}", p.n_epochs));
   require(p.gamma > 0 && p.gamma <= 1, fmt::format("ppo.gamma must be in (0, 1], got {}", p.gamma));
   require(p.gae_lambda >= 0 && p.gae_lambda <= 1,
           fmt::format("ppo.gae_lambda must be in [0, 1], got {}", p.gae_lambda));
   require(p.clip_range > 0 && p.clip_range < 1,
           fmt::format("ppo.clip_range must be in (0, 1), got {}", p.clip_range));
-  require(p.ent_coef >= 0, fmt::format("ppo.ent_coef must be >= 0, got {}", p.ent_coef));
-  require(p.vf_coef >= 0, fmt::format("ppo.vf_coef must be >= 0, got {}", p.vf_coef));
-  require(p.max_grad_norm > 0, fmt::format("ppo.max_grad_norm must be > 0, got {}", p.max_grad_norm));
-  require(p.adam_eps > 0, fmt::format("ppo.adam_eps must be > 0, got {}", p.adam_eps));
-  require(std::isfinite(p.log_std_init), "ppo.log_std_init must be finite");
+  require(p.ent_coef >= 0 && p.ent_coef <= 1000, fmt::format("ppo.ent_coef must be in 0..1000, got {}", p.ent_coef));
+  require(p.vf_coef >= 0 && p.vf_coef <= 1000, fmt::format("ppo.vf_coef must be in 0..1000, got {}", p.vf_coef));
+  require(p.max_grad_norm > 0 && p.max_grad_norm <= 1e6,
+          fmt::format("ppo.max_grad_norm must be in (0, 1e6], got {}", p.max_grad_norm));
+  require(p.adam_eps > 0 && p.adam_eps <= 1, fmt::format("ppo.adam_eps must be in (0, 1], got {}", p.adam_eps));
+  // exp(log_std) is the policy's standard deviation: beyond e^5 (in units of f_cart) or below
+  // e^-20 it is no longer a distribution float arithmetic can sample.
+  require(p.log_std_init >= -20 && p.log_std_init <= 5,
+          fmt::format("ppo.log_std_init must be in -20..5, got {}", p.log_std_init));
   require(p.hidden >= 1 && p.hidden <= 4096, fmt::format("ppo.hidden must be in 1..4096, got {}", p.hidden));
   require(p.backend == "eigen" || p.backend == "torch",
           fmt::format("ppo.backend must be eigen or torch, got '{}'", p.backend));
   require(eval.reward_threshold <= 1, fmt::format("eval.reward_threshold must be <= 1, got {}", eval.reward_threshold));
   require(eval.loss_threshold > 0, fmt::format("eval.loss_threshold must be > 0, got {}", eval.loss_threshold));
-  require(eval.n_eval >= 4, fmt::format("eval.n_eval must be >= 4, got {}", eval.n_eval));
+  require(eval.n_eval >= 4 && eval.n_eval <= 10000000,
+          fmt::format("eval.n_eval must be in 4..10000000, got {}", eval.n_eval));
+  require(task.n_test <= 1000000, fmt::format("task.n_test must be in 1..1000000, got {}", task.n_test));
   require(eval.required >= 0 && eval.required <= task.n_test,
           fmt::format("eval.required must be in 0..n_test ({}), got {}", task.n_test, eval.required));
   require(eval.blowup > 0, fmt::format("eval.blowup must be > 0, got {}", eval.blowup));
-  require(eval.reeval_sets >= 0, fmt::format("eval.reeval_sets must be >= 0, got {}", eval.reeval_sets));
+  require(eval.reeval_sets >= 0 && eval.reeval_sets <= 1000,
+          fmt::format("eval.reeval_sets must be in 0..1000, got {}", eval.reeval_sets));
   test_error();  // positions or state
   require(action == "continuous" || action == "discrete",
           fmt::format("action must be continuous or discrete, got '{}'", action));
-  require(max_steps >= 0, fmt::format("max_steps must be >= 0, got {}", max_steps));
-  require(copies >= 1 && copies <= 100000, fmt::format("copies must be in 1..100000, got {}", copies));
+  require(copies >= 1 && copies <= 1024, fmt::format("copies must be in 1..1024, got {}", copies));
+  require(static_cast<long>(rollout_steps()) * copies <= 10000000,
+          fmt::format("a rollout of {} steps x {} copies is above the limit of 10^7 transitions", rollout_steps(), copies));
+  // A budget below one rollout would still run a whole rollout: refuse it rather than overrun.
+  const long one_rollout = static_cast<long>(rollout_steps()) * copies;
+  require(max_steps == 0 || max_steps >= one_rollout,
+          fmt::format("max_steps ({}) is below one rollout ({} steps x {} cop{} = {} timesteps); give 0 for n_learn "
+                      "or at least {}", max_steps, rollout_steps(), copies, copies == 1 ? "y" : "ies", one_rollout,
+                      one_rollout));
+  require(max_steps >= 0 && max_steps <= 1000000000000L,
+          fmt::format("max_steps must be in 0..10^12, got {}", max_steps));
   require(checkpoint_every >= 1, fmt::format("checkpoint_every must be >= 1, got {}", checkpoint_every));
   require(keep_checkpoints >= 1, fmt::format("keep_checkpoints must be >= 1, got {}", keep_checkpoints));
   const auto& cl = curriculum;
@@ -249,8 +293,12 @@ std::string TrainConfig::to_toml() const {
     std::visit(
         [&](auto* p) {
           using T = std::remove_pointer_t<decltype(p)>;
-          if constexpr (std::is_same_v<T, std::uint64_t> || std::is_same_v<T, long> ||
-                        std::is_same_v<T, int>)
+          if constexpr (std::is_same_v<T, std::uint64_t>) {
+            if (*p > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
+              sec.insert(f.key, std::to_string(*p));
+            else
+              sec.insert(f.key, static_cast<std::int64_t>(*p));
+          } else if constexpr (std::is_same_v<T, long> || std::is_same_v<T, int>)
             sec.insert(f.key, static_cast<std::int64_t>(*p));
           else
             sec.insert(f.key, *p);

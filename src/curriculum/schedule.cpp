@@ -32,10 +32,12 @@ void check_control_values(const std::vector<double>& values, int links, const st
   if (links <= 0 && values.size() < 2)
     throw UserError(fmt::format("{} [{}]: needs cart + at least 1 joint value, got {}", what,
                                 join(values), values.size()));
+  // 1e6 N/m (N m/rad) is far above any assistance the paper uses (<= 10) and keeps the
+  // spring's own frequency within what a 0.02 s step can integrate at all.
   for (double c : values)
-    if (!std::isfinite(c) || c < 0)
+    if (!std::isfinite(c) || c < 0 || c > 1e6)
       throw UserError(
-          fmt::format("{} [{}]: control value {} must be finite and >= 0", what, join(values), c));
+          fmt::format("{} [{}]: control value {} must be in 0..1e6", what, join(values), c));
 }
 
 Schedule::Schedule(std::vector<ScheduleStage> stages, int links) : stages_(std::move(stages)) {

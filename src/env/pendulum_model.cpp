@@ -59,10 +59,12 @@ PendulumModel::PendulumModel(const ModelOptions& o, const TaskParams& task)
           fmt::format("link length must be > 0, got {}", o.link_length));
   require(std::isfinite(o.gravity) && o.gravity >= 0,
           fmt::format("gravity must be >= 0, got {}", o.gravity));
-  require(positive_finite(o.length_scale),
-          fmt::format("length scale must be > 0, got {}", o.length_scale));
-  require(positive_finite(o.mass_scale),
-          fmt::format("mass scale must be > 0, got {}", o.mass_scale));
+  // Scales beyond 1e-3..1e3 leave the physics a 0.02 s step can resolve (and overflow the
+  // energy near 1e300): stated limits rather than NaN trajectories.
+  require(positive_finite(o.length_scale) && o.length_scale >= 1e-3 && o.length_scale <= 1e3,
+          fmt::format("length scale must be in 1e-3..1e3, got {}", o.length_scale));
+  require(positive_finite(o.mass_scale) && o.mass_scale >= 1e-3 && o.mass_scale <= 1e3,
+          fmt::format("mass scale must be in 1e-3..1e3, got {}", o.mass_scale));
   require(std::isfinite(o.friction) && o.friction >= 0,
           fmt::format("friction f_rel must be >= 0, got {}", o.friction));
   require(positive_finite(o.friction_eps),
@@ -90,7 +92,7 @@ PendulumModel::PendulumModel(const ModelOptions& o, const TaskParams& task)
   require(task.n_learn >= 1, fmt::format("n_learn must be >= 1, got {}", task.n_learn));
   require(task.max_episode_steps >= 1,
           fmt::format("max episode length must be >= 1, got {}", task.max_episode_steps));
-  require(task.n_test >= 1, fmt::format("n_test must be >= 1, got {}", task.n_test));
+  require(task.n_test >= 1 && task.n_test <= 1000000, fmt::format("n_test must be in 1..1000000, got {}", task.n_test));
   require(std::isfinite(task.x_init) && task.x_init >= 0,
           fmt::format("x_init must be >= 0, got {}", task.x_init));
 

@@ -1,15 +1,19 @@
 #include "nlinkrl/io/checkpoint_manager.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <regex>
+#include <sstream>
 
 #include <fmt/format.h>
 
 #include "nlinkrl/io/policy_file.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/read_file.hpp"
 
 namespace nlinkrl {
 
@@ -48,9 +52,47 @@ ResumeState ResumeState::from_json(const nlohmann::json& j) {
     s.curriculum = j.at("curriculum");
     j.at("success").get_to(s.success);
   } catch (const nlohmann::json::exception& e) {
-    throw UserError(fmt::format("resume state is incomplete: {}", e.what()));
+    throw UserError(fmt::format("resume state has a missing or mistyped field: {}", e.what()));
   }
   return s;
+}
+
+void ResumeState::check() const {
+  auto require = [](bool ok, const char* what) {
+    if (!ok) throw UserError(fmt::format("resume state: {}", what));
+  };
+  auto finite = [](const auto& v) {
+    return std::all_of(v.begin(), v.end(), [](auto x) { return std::isfinite(x); });
+  };
+  require(timesteps >= 0 && rollouts >= 0 && evaluations >= 0 && adam_steps >= 0,
+          "a counter (timesteps, rollouts, evaluations, adam_steps) is negative");
+  require(evaluations <= rollouts, "more evaluations than rollouts");
+  require(rollouts == 0 || timesteps % rollouts == 0, "timesteps are not a whole number of rollouts");
+  require(std::isfinite(wall_s) && wall_s >= 0, "wall_s is not a finite number >= 0");
+  require(!has_loss || std::isfinite(last_loss), "last_loss is not finite");
+  require(!params.empty() && finite(params), "params are empty or not finite");
+  require(adam_m.size() == params.size() && adam_v.size() == params.size(),
+          "the optimiser's moments do not match the parameters in size");
+  require(finite(adam_m) && finite(adam_v) &&
+              std::all_of(adam_v.begin(), adam_v.end(), [](float v) { return v >= 0; }),
+          "the optimiser's moments are not finite (or a second moment is negative)");
+  const size_t copies = episode_steps.size();
+  require(copies >= 1, "episode_steps is empty");
+  require(episode_starts.size() == copies, "episode_starts and episode_steps differ in size");
+  require(std::all_of(episode_starts.begin(), episode_starts.end(), [](std::uint8_t b) { return b <= 1; }),
+          "episode_starts holds a value other than 0 or 1");
+  require(std::all_of(episode_steps.begin(), episode_steps.end(), [](int n) { return n >= 0; }),
+          "episode_steps holds a negative step count");
+  require(!env_states.empty() && env_states.size() % copies == 0, "env_states is not copies x state rows");
+  require(finite(env_states), "env_states are not finite");
+  require(rollouts == 0 || timesteps % (rollouts * static_cast<long>(copies)) == 0,
+          "timesteps do not match the rollouts of this many copies");
+  for (const std::string* r : {&rng_policy, &rng_shuffle, &rng_env}) {
+    std::istringstream in(*r);
+    std::mt19937_64 g;
+    in >> g;
+    require(static_cast<bool>(in), "a random-generator state cannot be read");
+  }
 }
 
 CheckpointManager::CheckpointManager(std::string run_dir, int keep) : run_dir_(std::move(run_dir)), keep_(keep) {}
@@ -87,16 +129,30 @@ void CheckpointManager::save(const ResumeState& state, const torch::jit::Module&
   }
 }
 
-std::optional<ResumeState> CheckpointManager::latest() const {
+std::optional<ResumeState> CheckpointManager::latest(const std::function<void(const ResumeState&)>& fits) const {
   const auto all = saved_timesteps();
   if (all.empty()) return std::nullopt;
-  const std::string path = fmt::format("{}/resume_{:010d}.json", checkpoint_dir(), all.back());
-  std::ifstream in(path);
-  try {
-    return ResumeState::from_json(nlohmann::json::parse(in));
-  } catch (const nlohmann::json::exception&) {
-    throw UserError(fmt::format("resume file '{}' is not valid JSON", path));
+  std::string newest_problem;
+  for (auto t = all.rbegin(); t != all.rend(); ++t) {
+    const std::string path = fmt::format("{}/resume_{:010d}.json", checkpoint_dir(), *t);
+    std::string problem;
+    try {
+      const auto j = nlohmann::json::parse(read_file(path));
+      ResumeState s = ResumeState::from_json(j);
+      s.check();
+      if (fits) fits(s);
+      if (!newest_problem.empty() || t != all.rbegin())
+        fmt::print(stderr, "nlinkrl: note: resuming from the older checkpoint '{}'\n", path);
+      return s;
+    } catch (const nlohmann::json::parse_error&) {
+      problem = "is not valid JSON";
+    } catch (const UserError& e) {
+      problem = e.what();
+    }
+    fmt::print(stderr, "nlinkrl: warning: checkpoint '{}' is unusable ({}); trying an older one\n", path, problem);
+    if (newest_problem.empty()) newest_problem = fmt::format("'{}': {}", path, problem);
   }
+  throw UserError(fmt::format("no usable checkpoint in '{}' (newest {})", checkpoint_dir(), newest_problem));
 }
 
 }  // namespace nlinkrl

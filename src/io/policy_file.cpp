@@ -1,8 +1,15 @@
 #include "nlinkrl/io/policy_file.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
+#include <limits>
+#include <optional>
+#include <set>
+#include <sstream>
 
 #include <fmt/format.h>
+#include <caffe2/serialize/inline_container.h>
 #include <torch/csrc/jit/runtime/graph_executor.h>
 
 #include "nlinkrl/util/atomic_file.hpp"
@@ -40,7 +47,19 @@ namespace {
 template <class T>
 T field(const nlohmann::json& j, const char* section, const char* key) {
   try {
-    return j.at(section).at(key).get<T>();
+    const auto& v = j.at(section).at(key);
+    if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+      // Whole numbers only, within the type: JSON's get<int> would truncate 2.5 and wrap 2^32+1.
+      const bool in_range = v.is_number_integer() &&
+                            (v.is_number_unsigned() ? v.get<std::uint64_t>() <= static_cast<std::uint64_t>(
+                                                                                   std::numeric_limits<T>::max())
+                                                    : v.get<std::int64_t>() >= std::numeric_limits<T>::min() &&
+                                                          v.get<std::int64_t>() <= std::numeric_limits<T>::max());
+      if (!in_range)
+        throw UserError(fmt::format("policy metadata {}.{} = {} is not a whole number in {}..{}", section, key,
+                                    v.dump(), std::numeric_limits<T>::min(), std::numeric_limits<T>::max()));
+    }
+    return v.get<T>();
   } catch (const nlohmann::json::exception&) {
     throw UserError(fmt::format("policy metadata lacks a valid {}.{}", section, key));
   }
@@ -126,15 +145,42 @@ torch::jit::Module actor_module(const ActorCritic& policy, double force_max) {
 }
 
 void save_policy(const std::string& path, const torch::jit::Module& module, const nlohmann::json& meta) {
-  const std::string tmp = temporary_path_for(path);
+  // Serialised to memory first: LibTorch's file writer throws from a destructor on a full disk
+  // (the process aborts), and our writer turns every write error into one line.
+  std::ostringstream bytes(std::ios::binary);
   try {
-    module.save(tmp, {{"meta.json", meta.dump(2)}});
+    module.save(bytes, {{"meta.json", meta.dump(2)}});
   } catch (const c10::Error& e) {
-    std::remove(tmp.c_str());
-    throw UserError(fmt::format("cannot write policy '{}'", path));
+    throw UserError(fmt::format("cannot serialise policy '{}'", path));
   }
-  rename_over(tmp, path);
+  write_file_atomic(path, bytes.str());
 }
+
+namespace {
+
+// Each tensor's record in the zip must hold all of its bytes: LibTorch sizes a storage from
+// the pickled shape, not from the record, so a truncated record would be read out of bounds.
+// Storages and records are matched by size (largest with largest), which is exact for the
+// files nlinkrl writes (one record per parameter).
+void check_tensor_records(const std::string& path, const torch::jit::Module& module) {
+  caffe2::serialize::PyTorchStreamReader reader(path);
+  std::vector<size_t> records, storages;
+  for (const auto& name : reader.getAllRecords())
+    if (name.rfind("data/", 0) == 0) records.push_back(std::get<1>(reader.getRecord(name)));
+  std::set<const void*> seen;
+  for (const auto& p : module.named_parameters(true)) {
+    if (seen.insert(p.value.storage().data()).second) storages.push_back(p.value.storage().nbytes());
+  }
+  std::sort(records.rbegin(), records.rend());
+  std::sort(storages.rbegin(), storages.rend());
+  bool ok = records.size() >= storages.size();
+  for (size_t i = 0; ok && i < storages.size(); ++i) ok = records[i] >= storages[i];
+  if (!ok)
+    throw UserError(fmt::format("policy file '{}' is truncated: a tensor record holds fewer bytes than its shape needs",
+                                path));
+}
+
+}  // namespace
 
 LoadedPolicy load_policy(const std::string& path) {
   if (!std::ifstream(path).good()) throw UserError(fmt::format("policy file '{}' cannot be read", path));
@@ -145,6 +191,17 @@ LoadedPolicy load_policy(const std::string& path) {
   } catch (const std::exception&) {
     throw UserError(fmt::format("policy file '{}' is not a valid TorchScript file (truncated or corrupt?)", path));
   }
+  try {
+    check_tensor_records(path, p.module);
+  } catch (const c10::Error&) {
+    throw UserError(fmt::format("policy file '{}' is not a valid TorchScript file (truncated or corrupt?)", path));
+  }
+  for (const auto& param : p.module.named_parameters(true)) {
+    const torch::Tensor t = param.value.to(torch::kFloat64).contiguous();
+    const double* v = t.data_ptr<double>();
+    if (!std::all_of(v, v + t.numel(), [](double x) { return std::isfinite(x); }))
+      throw UserError(fmt::format("policy file '{}' has non-finite weights in '{}'", path, param.name));
+  }
   if (extra["meta.json"].empty())
     throw UserError(fmt::format("policy file '{}' has no meta.json: not an nlinkrl policy", path));
   try {
@@ -152,23 +209,30 @@ LoadedPolicy load_policy(const std::string& path) {
   } catch (const nlohmann::json::exception&) {
     throw UserError(fmt::format("policy file '{}': meta.json is not valid JSON", path));
   }
-  if (p.meta.value("format", "") != kPolicyFormat)
-    throw UserError(fmt::format("policy file '{}': meta.json is not an nlinkrl policy's", path));
-  if (p.meta.value("format_version", 0) > kPolicyFormatVersion)
-    throw UserError(fmt::format("policy file '{}' has format version {} (this nlinkrl reads up to {})", path,
-                                p.meta.value("format_version", 0), kPolicyFormatVersion));
-  const PendulumModel model = model_from_meta(p.meta);  // validates the metadata now
-  test_error_from_meta(p.meta);
+  if (!p.meta.is_object())
+    throw UserError(fmt::format("policy file '{}': meta.json is not a JSON object", path));
+  std::optional<PendulumModel> model;
+  try {
+    if (p.meta.value("format", "") != kPolicyFormat)
+      throw UserError(fmt::format("policy file '{}': meta.json is not an nlinkrl policy's", path));
+    if (p.meta.value("format_version", 0) > kPolicyFormatVersion)
+      throw UserError(fmt::format("policy file '{}' has format version {} (this nlinkrl reads up to {})", path,
+                                  p.meta.value("format_version", 0), kPolicyFormatVersion));
+    model.emplace(model_from_meta(p.meta));  // validates the metadata now
+    test_error_from_meta(p.meta);
+  } catch (const nlohmann::json::exception& e) {
+    throw UserError(fmt::format("policy file '{}': meta.json has a field of the wrong type: {}", path, e.what()));
+  }
   p.module.eval();
   // One probe call: a module whose input width or output shape does not fit the metadata
   // is caught here with one line instead of deep inside an evaluation.
   try {
     torch::NoGradGuard no_grad;
-    const auto out = p.module.forward({torch::zeros({2, model.state_dim()})}).toTensor();
+    const auto out = p.module.forward({torch::zeros({2, model->state_dim()})}).toTensor();
     if (out.dim() != 2 || out.size(0) != 2 || out.size(1) != 1) throw std::runtime_error("shape");
   } catch (const std::exception&) {
     throw UserError(fmt::format("policy file '{}' does not map [B, {}] states to [B, 1] forces as its "
-                                "metadata ({} links) says", path, model.state_dim(), model.links()));
+                                "metadata ({} links) says", path, model->state_dim(), model->links()));
   }
   return p;
 }

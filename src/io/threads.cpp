@@ -4,11 +4,16 @@
 
 #include <cstdlib>
 
+#include <fmt/format.h>
 #include <torch/torch.h>
+
+#include "nlinkrl/util/error.hpp"
 
 namespace nlinkrl {
 
 void use_threads(int threads) {
+  // More threads than this only contend (a node has at most a few hundred cores).
+  if (threads < 1 || threads > 256) throw UserError(fmt::format("--threads must be in 1..256, got {}", threads));
   // OpenBLAS reads its variable when first used; set it before any matrix product.
   setenv("OPENBLAS_NUM_THREADS", std::to_string(threads).c_str(), 1);
   setenv("OMP_NUM_THREADS", std::to_string(threads).c_str(), 1);

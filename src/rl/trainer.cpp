@@ -1,5 +1,6 @@
 #include "nlinkrl/rl/trainer.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <cmath>
@@ -79,6 +80,17 @@ const char* kProgressHeader =
 
 }  // namespace
 
+// A training whose loss or parameters are no longer finite cannot recover: stop with the
+// inputs most likely to blame, before any policy file is written from it.
+void require_finite_training(double loss, const float* params, std::size_t n_params, long timesteps,
+                             double learning_rate) {
+  const bool params_ok = std::all_of(params, params + n_params, [](float x) { return std::isfinite(x); });
+  if (std::isfinite(loss) && params_ok) return;
+  throw UserError(fmt::format("training diverged at {} timesteps: the {} not finite (ppo.learning_rate = {:g}; "
+                              "check it, the curriculum values and the model); no policy written",
+                              timesteps, params_ok ? "loss is" : "network parameters are", learning_rate));
+}
+
 nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool resume,
                      const TrainOptions& options) {
   config.validate();
@@ -106,17 +118,30 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
   std::vector<std::uint8_t> episode_starts(K, 1);
   std::vector<std::string> progress_rows;
   if (resume) {
-    auto saved = checkpoints.latest();
+    // What this run's checkpoints must hold; a checkpoint that does not is skipped for an
+    // older one (CheckpointManager::latest), never loaded out of bounds.
+    const auto fits = [&](const ResumeState& s) {
+      auto require = [](bool ok, const std::string& what) {
+        if (!ok) throw UserError("resume state does not match the run's config.toml: " + what);
+      };
+      require(static_cast<std::int64_t>(s.params.size()) == policy.params().numel(),
+              fmt::format("{} parameters, the network has {}", s.params.size(), policy.params().numel()));
+      require(static_cast<int>(s.episode_steps.size()) == K, fmt::format("{} copies, config has {}", s.episode_steps.size(), K));
+      require(static_cast<long>(s.env_states.size()) == static_cast<long>(K) * D,
+              fmt::format("{} state values, {} copies x {} expected", s.env_states.size(), K, D));
+      require(s.timesteps == static_cast<long>(s.rollouts) * n_steps * K,
+              fmt::format("{} timesteps after {} rollouts of {} x {}", s.timesteps, s.rollouts, n_steps, K));
+      for (int n : s.episode_steps)
+        require(n <= model.task().max_episode_steps,
+                fmt::format("an episode at step {}, beyond max_episode_steps {}", n, model.task().max_episode_steps));
+      if (curriculum) make_curriculum(config.curriculum, model.links())->from_json(s.curriculum);
+    };
+    auto saved = checkpoints.latest(fits);
     if (!saved) throw UserError(fmt::format("'{}' has no checkpoint to resume from", run_dir));
     st = *saved;
     if (st.success) throw UserError(fmt::format("the run in '{}' already succeeded", run_dir));
-    if (static_cast<std::int64_t>(st.params.size()) != policy.params().numel() ||
-        static_cast<int>(st.env_states.size()) != K * D)
-      throw UserError(fmt::format("checkpoint in '{}' does not match the configuration", run_dir));
     torch::NoGradGuard no_grad;
     std::memcpy(policy.params().data_ptr<float>(), st.params.data(), st.params.size() * sizeof(float));
-    if (st.adam_m.size() != st.params.size() || st.adam_v.size() != st.params.size())
-      throw UserError(fmt::format("checkpoint in '{}' has a corrupt optimiser state", run_dir));
     ppo.optimizer().exp_avg() = Eigen::Map<const Eigen::VectorXf>(st.adam_m.data(), st.adam_m.size());
     ppo.optimizer().exp_avg_sq() = Eigen::Map<const Eigen::VectorXf>(st.adam_v.data(), st.adam_v.size());
     ppo.optimizer().steps() = st.adam_steps;
@@ -134,7 +159,10 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
     std::getline(in, line);  // header
     while (std::getline(in, line))
       if (!line.empty()) progress_rows.push_back(line);
-    if (static_cast<int>(progress_rows.size()) > st.rollouts) progress_rows.resize(st.rollouts);
+    if (static_cast<int>(progress_rows.size()) < st.rollouts)
+      throw UserError(fmt::format("'{}/progress.csv' has {} rows, its checkpoint {} rollouts: the run folder is damaged",
+                                  run_dir, progress_rows.size(), st.rollouts));
+    progress_rows.resize(st.rollouts);
   } else {
     envs.reset_all();
   }
@@ -269,6 +297,8 @@ nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool
       const auto t_update = std::chrono::steady_clock::now();
       losses = ppo.update(buffer, rng_shuffle);
       update_s += seconds_since(t_update);
+      require_finite_training(losses.loss, policy.params().data_ptr<float>(),
+                              static_cast<std::size_t>(policy.params().numel()), st.timesteps, ppo_cfg.learning_rate);
       st.last_loss = losses.loss;
       st.has_loss = true;
       if (curriculum) curriculum->on_rollout(score.value());

@@ -15,6 +15,7 @@
 #include "nlinkrl/rl/trainer.hpp"
 #include "nlinkrl/sweep/results_file.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
+#include "nlinkrl/util/dir_lock.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/read_file.hpp"
 
@@ -89,13 +90,17 @@ std::vector<std::string> results_header(const SweepSpec& spec) {
 }
 
 SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const SweepOptions& o) {
-  if (o.jobs < 1) throw UserError(fmt::format("--jobs must be >= 1, got {}", o.jobs));
+  if (o.jobs < 1 || o.jobs > 256) throw UserError(fmt::format("--jobs must be in 1..256, got {}", o.jobs));
   const auto t0 = std::chrono::steady_clock::now();
   const auto indices = spec.shard(o.shard_i, o.shard_n);
   std::vector<SweepCell> cells;  // every config checked before the first training starts
   cells.reserve(indices.size());
   for (long i : indices) cells.push_back(spec.cell(i));
 
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw UserError(fmt::format("cannot create sweep directory '{}': {}", dir, ec.message()));
+  const DirectoryLock lock(dir, "sweep");  // before anything in it is read or removed
   claim_directory(spec, dir, o);
   ResultsFile results(dir + "/results.csv", join_csv(results_header(spec)));
   std::set<long> done;
@@ -166,6 +171,11 @@ SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const Sweep
 
 MergeReport merge_sweeps(const std::vector<std::string>& dirs, const std::string& out) {
   if (dirs.empty()) throw UserError("merge needs at least one sweep directory");
+  for (const auto& d : dirs) {
+    std::error_code ec;
+    if (fs::equivalent(d, out, ec))
+      throw UserError(fmt::format("--out '{}' is one of the input folders; merge into a new folder", out));
+  }
   std::string spec_text;
   for (const auto& d : dirs) {
     const std::string file = d + "/spec.toml";

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
@@ -17,6 +18,10 @@
 
 namespace nlinkrl {
 namespace {
+
+// A sweep is a list of trainings: a million is far beyond any cluster allocation.
+constexpr long kMaxCells = 1000000;
+
 
 // Short names for the values sweeps vary most (paper 4); anything else by "section.key".
 const std::map<std::string, std::string>& aliases() {
@@ -80,6 +85,10 @@ std::vector<SweepValue> expand_range(const toml::table& r, const std::string& at
   if ((step == nullptr) == (count == nullptr))
     throw UserError(fmt::format("{}: a range needs exactly one of step or count", at));
   const double a = *start->value<double>(), b = *stop->value<double>();
+  if (!std::isfinite(a) || !std::isfinite(b))
+    throw UserError(fmt::format("{}: range start and stop must be finite numbers, got {} and {}", at, a, b));
+  if (!std::isfinite(b - a))
+    throw UserError(fmt::format("{}: range {}..{} is too wide to step through (its width overflows)", at, a, b));
   if (b < a) throw UserError(fmt::format("{}: range stop {} is below start {}", at, b, a));
   const auto* log = r.get("log");
   if (log != nullptr && !log->is_boolean()) throw UserError(fmt::format("{}: range log must be true or false", at));
@@ -88,10 +97,11 @@ std::vector<SweepValue> expand_range(const toml::table& r, const std::string& at
   if (step != nullptr) {
     if (geometric) throw UserError(fmt::format("{}: log ranges take count, not step", at));
     const double h = *step->value<double>();
-    if (!(h > 0)) throw UserError(fmt::format("{}: range step must be > 0, got {}", at, h));
+    if (!(h > 0) || !std::isfinite(h)) throw UserError(fmt::format("{}: range step must be a finite number > 0, got {}", at, h));
     const bool integers = start->is_integer() && stop->is_integer() && step->is_integer();
-    const long n = static_cast<long>(std::floor((b - a) / h + 1e-9)) + 1;
-    if (n > 1000000) throw UserError(fmt::format("{}: range has {} values (limit 1e6)", at, n));
+    const double count_d = std::floor((b - a) / h + 1e-9) + 1;
+    if (!(count_d <= 1000000)) throw UserError(fmt::format("{}: range has {:.0f} values (limit 1e6)", at, count_d));
+    const long n = static_cast<long>(count_d);
     for (long k = 0; k < n; ++k) {
       if (integers) out.emplace_back(*start->value<std::int64_t>() + k * *step->value<std::int64_t>());
       else out.emplace_back(rounded(a + k * h));
@@ -223,6 +233,10 @@ SweepSpec SweepSpec::from_string(const std::string& text, const std::string& ori
         throw UserError(fmt::format("{} must be an integer >= {}", at, k.str() == "cases" ? 1 : 0));
       (k.str() == "cases" ? cases : first_seed) = *v.value<std::int64_t>();
     }
+    if (cases > kMaxCells)
+      throw UserError(fmt::format("{}: [sweep] cases = {} is above the limit of {} cells", origin, cases, kMaxCells));
+    if (first_seed > std::numeric_limits<std::int64_t>::max() - cases)
+      throw UserError(fmt::format("{}: [sweep] first_seed + cases overflows the seed range", origin));
   }
 
   toml::table fixed;
@@ -252,6 +266,13 @@ SweepSpec SweepSpec::from_string(const std::string& text, const std::string& ori
       seeds.labels.push_back(std::to_string(first_seed + c));
     }
     spec.axes_.push_back(seeds);
+  }
+  // The grid's size, checked as it grows: 10^12 cells must be an error, not a gigabyte list.
+  long cells = 1;
+  for (const auto& axis : spec.axes_) {
+    cells *= static_cast<long>(axis.values.size());
+    if (cells > kMaxCells)
+      throw UserError(fmt::format("{}: the grid has more than {} cells (the limit); split the sweep", origin, kMaxCells));
   }
   std::set<std::string> keys;
   for (const auto& axis : spec.axes_) {

@@ -86,7 +86,7 @@ cat > "$tmp/spec.toml" <<SPEC
 [sweep]
 cases = 3
 [fixed.run]
-max_steps = 1024
+max_steps = 1280
 [fixed.eval]
 reeval_sets = 0
 [[axis]]

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -31,15 +32,21 @@ struct ResumeState {
   bool success = false;
 
   nlohmann::json to_json() const;
+  // Reads every field with its type; UserError naming the first missing or mistyped one.
   static ResumeState from_json(const nlohmann::json& j);
+  // Every field in range and consistent with the others (counters >= 0, finite numbers, equal
+  // sizes, readable generator states); UserError naming the first that is not.
+  void check() const;
 };
 
 class CheckpointManager {
  public:
   CheckpointManager(std::string run_dir, int keep);
   void save(const ResumeState& state, const torch::jit::Module& policy, const nlohmann::json& meta);
-  // The newest complete checkpoint, if any; UserError if it cannot be read.
-  std::optional<ResumeState> latest() const;
+  // The newest checkpoint that reads, passes ResumeState::check and `fits` (the run's own
+  // checks: sizes for its config). A newer one that does not is named on stderr and the next
+  // older one is tried. nullopt when there are no checkpoints; UserError when none is usable.
+  std::optional<ResumeState> latest(const std::function<void(const ResumeState&)>& fits = {}) const;
   std::string checkpoint_dir() const { return run_dir_ + "/checkpoints"; }
 
  private:

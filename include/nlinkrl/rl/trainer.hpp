@@ -2,6 +2,8 @@
 // each rollout, the curriculum, progress.csv, checkpoints, policy.pt and summary.json.
 #pragma once
 
+#include <cstddef>
+
 #include <memory>
 #include <string>
 
@@ -14,6 +16,11 @@ namespace nlinkrl {
 struct TrainOptions {
   bool quiet = false;  // no progress lines on stdout
 };
+
+// UserError "training diverged at T timesteps ..." unless the loss and every parameter are
+// finite; called after each update, so no policy file is ever written from a diverged network.
+void require_finite_training(double loss, const float* params, std::size_t n_params, long timesteps,
+                             double learning_rate);
 
 // Runs (or, with resume = true, continues) the training in `run_dir`; returns summary.json's
 // contents. Exceptions: UserError for anything the user can fix.

@@ -1,5 +1,8 @@
-// Files for later use are written to "<path>.tmp.<pid>" and renamed over <path>, so a crash
-// never leaves a torn file behind.
+// Files for later use are written to "<path>.tmp.<pid>", fsync'ed and renamed over <path>
+// (then the directory is fsync'ed), so a crash never leaves a torn file behind. A symlink is
+// kept (its target is replaced); a device, pipe or socket (/dev/null, a FIFO) is written to.
+// Every failure is a UserError naming the path and the system's reason, and removes the
+// temporary file.
 #pragma once
 
 #include <functional>
@@ -8,9 +11,8 @@
 
 namespace nlinkrl {
 
-// Writes `content` to `path` atomically; throws UserError when the directory is not writable.
 void write_file_atomic(const std::string& path, const std::string& content);
-// The same, for writers that stream (the callback fills the stream).
+// The same, for writers that stream (the callback fills an in-memory stream first).
 void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& fill);
 // Temporary name beside `path` for writers that produce the file themselves (then rename).
 std::string temporary_path_for(const std::string& path);

@@ -1,0 +1,44 @@
+// Running the nlinkrl executable as a user does (stdout and stderr together) from a test.
+#pragma once
+
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <sys/wait.h>
+
+#include <catch2/catch.hpp>
+
+namespace nlinkrl::test {
+
+struct CliResult {
+  int code;  // exit code; -1 if the process did not exit normally (a crash)
+  std::string out;
+};
+
+// `merge_stderr = false` leaves redirections to `args` (e.g. "2>&1 >/dev/full").
+inline CliResult run_cli(const std::string& args, bool merge_stderr = true) {
+  const std::string cmd = std::string(NLINKRL_BINARY) + " " + args + (merge_stderr ? " 2>&1" : "");
+  CliResult r{-1, ""};
+  FILE* p = popen(cmd.c_str(), "r");
+  REQUIRE(p != nullptr);
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+inline int count_lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+inline std::string read_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
+}  // namespace nlinkrl::test
