@@ -1,8 +1,10 @@
 #!/usr/bin/python3
 """Cross-check an nlinkrl policy file from Python: torch.jit.load it, read meta.json, and
-compare its forces with `nlinkrl eval --dump-actions` on the same states (<= 1e-5).
+compare its forces with `nlinkrl eval --dump-actions` on the same states (within 1e-6 of the
+force range f_cart: both sides compute in float32, in different summation orders, so they
+differ by a few float32 ulps of the output).
 
-usage: tools/check_torchscript.py POLICY.pt [--nlinkrl build/nlinkrl] [--tol 1e-5]
+usage: tools/check_torchscript.py POLICY.pt [--nlinkrl build/nlinkrl] [--tol 1e-6]
 Runs under Debian's /usr/bin/python3 (python3-torch, python3-numpy)."""
 import argparse
 import csv
@@ -19,7 +21,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("policy")
     ap.add_argument("--nlinkrl", default=os.path.join(os.path.dirname(__file__), "..", "build", "nlinkrl"))
-    ap.add_argument("--tol", type=float, default=1e-5)
+    ap.add_argument("--tol", type=float, default=1e-6, help="tolerance as a fraction of f_cart")
     args = ap.parse_args()
 
     extra = {"meta.json": ""}
@@ -51,8 +53,9 @@ def main() -> int:
     f_max = float(meta["task"]["force_max"])
     inside = bool((theirs.abs() <= f_max + 1e-6).all())
     print(f"{args.policy}: {meta['kind']} {meta['action']} {links}-link, {len(rows)} states, "
-          f"max |python - nlinkrl| = {worst:.3g} N, within +-{f_max:g} N: {inside}")
-    return 0 if worst <= args.tol and inside else 1
+          f"max |python - nlinkrl| = {worst:.3g} N (tolerance {args.tol * f_max:.3g} N), "
+          f"within +-{f_max:g} N: {inside}")
+    return 0 if worst <= args.tol * f_max and inside else 1
 
 
 if __name__ == "__main__":
