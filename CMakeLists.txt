@@ -60,6 +60,8 @@ file(GLOB_RECURSE NLINKRL_TORCH_SOURCES CONFIGURE_DEPENDS
 add_library(nlinkrl_torch STATIC ${NLINKRL_TORCH_SOURCES})
 target_include_directories(nlinkrl_torch PUBLIC include)
 target_compile_options(nlinkrl_torch PRIVATE ${NLINKRL_WARNINGS})
+# Policy metadata records the version: the one of project(VERSION), written nowhere else.
+set_source_files_properties(src/rl/trainer.cpp PROPERTIES COMPILE_DEFINITIONS "NLINKRL_VERSION=\"${PROJECT_VERSION}\"")
 target_link_libraries(nlinkrl_torch PUBLIC nlinkrl_core ${TORCH_LIBRARIES})
 target_precompile_headers(nlinkrl_torch PRIVATE <torch/torch.h> <torch/script.h>)
 

@@ -82,8 +82,8 @@ TEST_CASE("1-link continuous PPO learns to pass the paper's evaluation", "[train
   c.seed = 1;
   c.eval.reeval_sets = 1;
   const auto summary = train(c, dir, false, {true});
-  CHECK(summary["success"] == true);
-  CHECK(summary["timesteps"].get<long>() <= 80000);
+  CHECK(summary.success);
+  CHECK(summary.timesteps <= 80000);
   // Independently of the trainer: the exported file passes a fresh evaluation.
   const auto loaded = load_policy(dir + "/policy.pt");
   TorchScriptController controller(loaded.module);
@@ -104,7 +104,7 @@ TEST_CASE("a run records its test-error criterion in config.toml, summary.json a
     c.max_steps = 2560;  // two rollouts, a checkpoint after the second
     c.eval.test_error = name;
     const auto summary = train(c, dir, false, {true});
-    CHECK(summary["test_error"] == name);
+    CHECK(summary.to_json()["test_error"] == name);
     CHECK(TrainConfig::from_toml_file(dir + "/config.toml").test_error() == criterion);
     CHECK(test_error_from_meta(load_policy(dir + "/policy.pt").meta) == criterion);
     int checkpoints = 0;

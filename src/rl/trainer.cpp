@@ -24,6 +24,7 @@
 #include "nlinkrl/rl/actor_controller.hpp"
 #include "nlinkrl/rl/actor_critic.hpp"
 #include "nlinkrl/rl/ppo.hpp"
+#include "nlinkrl/rl/progress_row.hpp"
 #include "nlinkrl/rl/rollout_buffer.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
@@ -74,10 +75,6 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 std::uint64_t eval_seed(std::uint64_t seed, int i) { return seed * 1000003ULL + 17ULL * i + 1; }
 std::uint64_t reeval_seed(std::uint64_t seed, int set) { return seed * 1000003ULL + 999983ULL * (set + 1) + 7; }
 
-const char* kProgressHeader =
-    "rollout,timesteps,mean_reward,loss,policy_loss,value_loss,entropy,approx_kl,clip_fraction,"
-    "std,cl_level,cl_score,eval_tests,eval_passed,eval_pass,wall_s,steps_per_s";
-
 }  // namespace
 
 // A training whose loss or parameters are no longer finite cannot recover: stop with the
@@ -91,286 +88,420 @@ void require_finite_training(double loss, const float* params, std::size_t n_par
                               timesteps, params_ok ? "loss is" : "network parameters are", learning_rate));
 }
 
-nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool resume,
-                     const TrainOptions& options) {
-  config.validate();
-  const auto t_start = std::chrono::steady_clock::now();
-  std::error_code ec;
-  fs::create_directories(run_dir, ec);
-  if (ec) throw UserError(fmt::format("cannot create run directory '{}': {}", run_dir, ec.message()));
+namespace {
 
-  // --- Set-up: the unassisted model (evaluation), the training batch, networks, optimiser.
-  const PendulumModel model(config.model, config.task);
-  const int K = config.copies, D = model.state_dim();
-  const int n_steps = config.rollout_steps();
-  const double f_max = model.task().force_max;
-  const auto& ppo_cfg = config.ppo;
-  PendulumBatch envs(model, K, config.seed);
-  ActorCritic policy(D, ppo_cfg.hidden, config.discrete(), ppo_cfg.log_std_init, config.seed);
-  Ppo ppo(policy, ppo_cfg);
-  RolloutBuffer buffer(n_steps, K, D, 1);
-  auto curriculum = make_curriculum(config.curriculum, model.links());
-  std::mt19937_64 rng_policy = random_stream(config.seed, 1), rng_shuffle = random_stream(config.seed, 2);
-  CheckpointManager checkpoints(run_dir, config.keep_checkpoints);
-  const std::string action_name = config.discrete() ? "discrete" : "continuous";
+// One training run, in the order of the algorithm (SB3's OnPolicyAlgorithm.learn):
+//   while budget left and not passed: collect_rollout(); maybe_evaluate(); update();
+//                                     log_row(); checkpoint()
+// then finish(): the final policy and its fresh test sets. restore() and snapshot() are the
+// two directions of one serialisable state (ResumeState).
+class TrainingRun {
+ public:
+  TrainingRun(const TrainConfig& config, std::string run_dir, const TrainOptions& options)
+      : config_(config),
+        run_dir_(std::move(run_dir)),
+        options_(options),
+        model_(config.model, config.task),
+        K_(config.copies),
+        D_(model_.state_dim()),
+        n_steps_(config.rollout_steps()),
+        f_max_(model_.task().force_max),
+        budget_(config.budget()),
+        action_name_(config.discrete() ? "discrete" : "continuous"),
+        envs_(model_, K_, config.seed),
+        policy_(D_, config.ppo.hidden, config.discrete(), config.ppo.log_std_init, config.seed),
+        ppo_(policy_, config.ppo),
+        buffer_(n_steps_, K_, D_, 1),
+        curriculum_(make_curriculum(config.curriculum, model_.links())),
+        rng_policy_(random_stream(config.seed, 1)),
+        rng_shuffle_(random_stream(config.seed, 2)),
+        checkpoints_(run_dir_, config.keep_checkpoints),
+        protocol_(protocol_of(config, model_)),
+        live_(policy_, f_max_),
+        episode_starts_(K_, 1),
+        obs_(D_, K_),
+        values_(K_),
+        log_probs_(K_),
+        forces_(K_) {}
 
-  ResumeState st;
-  std::vector<std::uint8_t> episode_starts(K, 1);
-  std::vector<std::string> progress_rows;
-  if (resume) {
-    // What this run's checkpoints must hold; a checkpoint that does not is skipped for an
-    // older one (CheckpointManager::latest), never loaded out of bounds.
-    const auto fits = [&](const ResumeState& s) {
-      auto require = [](bool ok, const std::string& what) {
-        if (!ok) throw UserError("resume state does not match the run's config.toml: " + what);
-      };
-      require(static_cast<std::int64_t>(s.params.size()) == policy.params().numel(),
-              fmt::format("{} parameters, the network has {}", s.params.size(), policy.params().numel()));
-      require(static_cast<int>(s.episode_steps.size()) == K, fmt::format("{} copies, config has {}", s.episode_steps.size(), K));
-      require(static_cast<long>(s.env_states.size()) == static_cast<long>(K) * D,
-              fmt::format("{} state values, {} copies x {} expected", s.env_states.size(), K, D));
-      require(s.timesteps == static_cast<long>(s.rollouts) * n_steps * K,
-              fmt::format("{} timesteps after {} rollouts of {} x {}", s.timesteps, s.rollouts, n_steps, K));
-      for (int n : s.episode_steps)
-        require(n <= model.task().max_episode_steps,
-                fmt::format("an episode at step {}, beyond max_episode_steps {}", n, model.task().max_episode_steps));
-      if (curriculum) make_curriculum(config.curriculum, model.links())->from_json(s.curriculum);
-    };
-    auto saved = checkpoints.latest(fits);
-    if (!saved) throw UserError(fmt::format("'{}' has no checkpoint to resume from", run_dir));
-    st = *saved;
-    if (st.success) throw UserError(fmt::format("the run in '{}' already succeeded", run_dir));
-    torch::NoGradGuard no_grad;
-    std::memcpy(policy.params().data_ptr<float>(), st.params.data(), st.params.size() * sizeof(float));
-    ppo.optimizer().exp_avg() = Eigen::Map<const Eigen::VectorXf>(st.adam_m.data(), st.adam_m.size());
-    ppo.optimizer().exp_avg_sq() = Eigen::Map<const Eigen::VectorXf>(st.adam_v.data(), st.adam_v.size());
-    ppo.optimizer().steps() = st.adam_steps;
-    rng_restore(rng_policy, st.rng_policy);
-    rng_restore(rng_shuffle, st.rng_shuffle);
-    rng_restore(envs.rng(), st.rng_env);
-    envs.states() = Eigen::Map<const Eigen::MatrixXd>(st.env_states.data(), K, D);
-    for (int k = 0; k < K; ++k) {
-      envs.set_episode_steps(k, st.episode_steps[k]);
-      episode_starts[k] = st.episode_starts[k];
+  TrainSummary run(bool resume) {
+    if (resume) restore();
+    else envs_.reset_all();
+    write_file_atomic(run_dir_ + "/config.toml", config_.to_toml());
+    if (!options_.quiet)
+      fmt::print("nlinkrl train: {} links, {} actions, seed {}, budget {} timesteps, {} cop{}{}\n", model_.links(),
+                 action_name_, config_.seed, budget_, K_, K_ == 1 ? "y" : "ies",
+                 curriculum_ ? ", curriculum " + curriculum_->describe() : "");
+    while (loop_.timesteps < budget_ && !loop_.success) {
+      const auto t_rollout = std::chrono::steady_clock::now();
+      const double mean_reward = collect_rollout();
+      rollout_s_ += seconds_since(t_rollout);
+      ++loop_.rollouts;
+      const bool evaluated = maybe_evaluate(mean_reward);
+      const PpoLosses losses = loop_.success ? PpoLosses{} : update();
+      log_row(mean_reward, losses, evaluated, t_rollout);
+      if (loop_.rollouts % config_.checkpoint_every == 0 || loop_.success || loop_.timesteps >= budget_) {
+        loop_.wall_s = wall();
+        checkpoints_.save(snapshot(), actor_module(policy_, f_max_), meta());
+      }
     }
-    if (curriculum) curriculum->from_json(st.curriculum);
-    std::ifstream in(run_dir + "/progress.csv");
+    return finish();
+  }
+
+ private:
+  // The live loop state (the counters a checkpoint carries besides networks, RNGs and envs).
+  struct LoopState {
+    long timesteps = 0;
+    int rollouts = 0;
+    int evaluations = 0;
+    double last_loss = 0;
+    bool has_loss = false;
+    bool success = false;
+    double wall_s = 0;  // at the last checkpoint, or on resume the time already spent
+  };
+
+  static EvalProtocol protocol_of(const TrainConfig& config, const PendulumModel& model) {
+    EvalProtocol p = EvalProtocol::from_task(model.task());
+    p.n_eval = config.eval.n_eval;
+    p.required = config.eval.required;
+    p.blowup = config.eval.blowup;
+    p.test_error = config.test_error();
+    return p;
+  }
+
+  double wall() const { return wall_before_ + seconds_since(t_start_); }
+
+  // n_steps steps of all K copies into the buffer; the returns and advantages; the mean reward.
+  double collect_rollout() {
+    buffer_.clear();
+    score_.clear();
+    for (int t = 0; t < n_steps_; ++t) {
+      // Once finished the coefficients stay exactly zero: hand them over once, then the
+      // batch runs the unassisted system with no per-step curriculum cost at all.
+      if (curriculum_ && !springs_off_) {
+        curriculum_->apply(loop_.timesteps, envs_, springs_);
+        springs_off_ = curriculum_->finished(loop_.timesteps);
+      }
+      // Observation = state; one actor and one critic call for the whole batch.
+      obs_ = envs_.states().transpose().cast<float>();
+      float* obs_row = buffer_.obs_row();
+      for (int k = 0; k < K_; ++k)
+        for (int i = 0; i < D_; ++i) obs_row[k * D_ + i] = obs_(i, k);
+      policy_.actor_forward(obs_, out_);
+      policy_.critic_forward(obs_, values_);
+      sample_actions(buffer_.action_row());
+      envs_.step(forces_.data());
+      if (curriculum_) score_.add(envs_);
+      buffer_.add(envs_.rewards().data(), episode_starts_.data(), values_.data(), log_probs_.data());
+      // Time-limit truncation is not a terminal state: bootstrap with V(final state).
+      for (int k = 0; k < K_; ++k) {
+        if (!envs_.truncated()[k]) continue;
+        Eigen::MatrixXf final_obs = envs_.states().row(k).transpose().cast<float>();
+        policy_.critic_forward(final_obs, final_values_);
+        buffer_.bootstrap_truncation(t, k, config_.ppo.gamma, final_values_[0]);
+      }
+      for (int k = 0; k < K_; ++k) episode_starts_[k] = envs_.terminated()[k] || envs_.truncated()[k];
+      envs_.reset_done();
+      loop_.timesteps += K_;
+    }
+    obs_ = envs_.states().transpose().cast<float>();
+    policy_.critic_forward(obs_, values_);
+    buffer_.compute_returns_and_advantages(values_.data(), episode_starts_.data(), config_.ppo.gamma,
+                                           config_.ppo.gae_lambda);
+    return buffer_.mean_reward();
+  }
+
+  // One action per copy from the head on the actor's output: the buffer keeps the action and
+  // its log-probability, the env gets the force.
+  void sample_actions(float* act) {
+    const GaussianHead gauss(policy_.log_std());
+    for (int k = 0; k < K_; ++k) {
+      if (policy_.discrete()) {
+        const TwoWayHead head(out_(0, k), out_(1, k));
+        const int a = head.sample(uniform01(rng_policy_));
+        act[k] = static_cast<float>(a);
+        log_probs_[k] = head.log_prob(a);
+        forces_[k] = a == 1 ? f_max_ : -f_max_;
+      } else {
+        const float a = gauss.sample(out_(0, k), standard_normal(rng_policy_));
+        act[k] = a;  // the buffer keeps the unclipped sample; only the env sees the clip
+        log_probs_[k] = gauss.log_prob(gauss.z(a, out_(0, k)));
+        forces_[k] = std::clamp(static_cast<double>(a), -1.0, 1.0) * f_max_;
+      }
+    }
+  }
+
+  // The paper's gate: evaluate when the rollout's mean reward and the last loss are good.
+  bool maybe_evaluate(double mean_reward) {
+    if (!(mean_reward > config_.eval.reward_threshold && loop_.has_loss &&
+          loop_.last_loss < config_.eval.loss_threshold))
+      return false;
+    EvalProtocol gate = protocol_;
+    gate.stop_early = true;  // the run only needs to know whether it passes
+    const auto t_eval = std::chrono::steady_clock::now();
+    last_eval_ = evaluate(model_, live_, gate, eval_seed(config_.seed, loop_.evaluations++));
+    eval_s_ += seconds_since(t_eval);
+    loop_.success = last_eval_.pass;
+    return true;
+  }
+
+  PpoLosses update() {
+    const auto t_update = std::chrono::steady_clock::now();
+    const PpoLosses losses = ppo_.update(buffer_, rng_shuffle_);
+    update_s_ += seconds_since(t_update);
+    require_finite_training(losses.loss, policy_.params().data_ptr<float>(),
+                            static_cast<std::size_t>(policy_.params().numel()), loop_.timesteps,
+                            config_.ppo.learning_rate);
+    loop_.last_loss = losses.loss;
+    loop_.has_loss = true;
+    if (curriculum_) curriculum_->on_rollout(score_.value());
+    return losses;
+  }
+
+  // progress.csv's row (and the progress line); the rate counts the rollout's steps over the
+  // whole iteration, evaluation and update included.
+  void log_row(double mean_reward, const PpoLosses& losses, bool evaluated,
+               std::chrono::steady_clock::time_point t_rollout) {
+    const double rate = n_steps_ * K_ / std::max(1e-9, seconds_since(t_rollout));
+    ProgressRow row;
+    row.rollout = loop_.rollouts;
+    row.timesteps = loop_.timesteps;
+    row.mean_reward = mean_reward;
+    row.losses = losses;
+    row.policy_std = fixed::exp(policy_.log_std());
+    row.cl_level = curriculum_ ? curriculum_->level(loop_.timesteps) : 0.0;
+    row.cl_score = curriculum_ ? score_.value() : 0.0;
+    row.evaluated = evaluated;
+    row.eval_tests = last_eval_.tests;
+    row.eval_passed = last_eval_.stopped_early ? std::string() : std::to_string(last_eval_.passed);
+    row.eval_pass = last_eval_.pass;
+    row.wall_s = wall();
+    row.steps_per_s = rate;
+    progress_rows_.push_back(row.csv());
+    save_progress();
+    if (options_.quiet) return;
+    std::string eval_text;
+    if (evaluated)
+      eval_text = last_eval_.pass ? fmt::format(" | eval PASS {}/{}", last_eval_.passed, last_eval_.tests)
+                                  : fmt::format(" | eval fail ({} of {} failed{})", last_eval_.failed,
+                                                last_eval_.tests, last_eval_.stopped_early ? ", stopped early" : "");
+    fmt::print("t {:>7} | reward {:.3f} | loss {:.4g} (pg {:.3g} vf {:.3g}) | std {:.3f}{} | {:.0f} steps/s{}\n",
+               loop_.timesteps, mean_reward, losses.loss, losses.policy_loss, losses.value_loss, row.policy_std,
+               curriculum_ ? fmt::format(" | cl {:.3f}", row.cl_level) : "", rate, eval_text);
+    std::fflush(stdout);
+  }
+
+  void save_progress() const {
+    std::string text = std::string(ProgressRow::header()) + "\n";
+    for (const auto& r : progress_rows_) text += r + "\n";
+    write_file_atomic(run_dir_ + "/progress.csv", text);
+  }
+
+  nlohmann::json meta() const {
+    auto m = policy_meta(model_, "ppo", action_name_);
+    m["timesteps"] = loop_.timesteps;
+    m["seed"] = config_.seed;
+    record_test_error(m, config_.test_error());
+    m["nlinkrl_version"] = NLINKRL_VERSION;
+    return m;
+  }
+
+  // Everything the loop needs to go on exactly: counters, networks, optimiser, generators,
+  // environments, curriculum. restore() is its inverse.
+  ResumeState snapshot() {  // not const: the optimiser and batch expose their state mutably
+    ResumeState s;
+    s.timesteps = loop_.timesteps;
+    s.rollouts = loop_.rollouts;
+    s.evaluations = loop_.evaluations;
+    s.last_loss = loop_.last_loss;
+    s.has_loss = loop_.has_loss;
+    s.wall_s = loop_.wall_s;
+    s.success = loop_.success;
+    const float* p = policy_.params().data_ptr<float>();
+    s.params.assign(p, p + policy_.params().numel());
+    const auto& m = ppo_.optimizer().exp_avg();
+    s.adam_m.assign(m.data(), m.data() + m.size());
+    const auto& v = ppo_.optimizer().exp_avg_sq();
+    s.adam_v.assign(v.data(), v.data() + v.size());
+    s.adam_steps = ppo_.optimizer().steps();
+    s.rng_policy = rng_text(rng_policy_);
+    s.rng_shuffle = rng_text(rng_shuffle_);
+    s.rng_env = rng_text(envs_.rng());
+    s.env_states.assign(envs_.states().data(), envs_.states().data() + envs_.states().size());
+    s.episode_steps = envs_.episode_steps();
+    s.episode_starts = episode_starts_;
+    s.curriculum = curriculum_ ? curriculum_->to_json() : nlohmann::json();
+    return s;
+  }
+
+  // What this run's checkpoints must hold; a checkpoint that does not is skipped for an older
+  // one (CheckpointManager::latest), never loaded out of bounds.
+  void check_fits(const ResumeState& s) const {
+    auto require = [](bool ok, const std::string& what) {
+      if (!ok) throw UserError("resume state does not match the run's config.toml: " + what);
+    };
+    require(static_cast<std::int64_t>(s.params.size()) == policy_.params().numel(),
+            fmt::format("{} parameters, the network has {}", s.params.size(), policy_.params().numel()));
+    require(static_cast<int>(s.episode_steps.size()) == K_, fmt::format("{} copies, config has {}", s.episode_steps.size(), K_));
+    require(static_cast<long>(s.env_states.size()) == static_cast<long>(K_) * D_,
+            fmt::format("{} state values, {} copies x {} expected", s.env_states.size(), K_, D_));
+    require(s.timesteps == static_cast<long>(s.rollouts) * n_steps_ * K_,
+            fmt::format("{} timesteps after {} rollouts of {} x {}", s.timesteps, s.rollouts, n_steps_, K_));
+    for (int n : s.episode_steps)
+      require(n <= model_.task().max_episode_steps,
+              fmt::format("an episode at step {}, beyond max_episode_steps {}", n, model_.task().max_episode_steps));
+    if (curriculum_) make_curriculum(config_.curriculum, model_.links())->from_json(s.curriculum);
+  }
+
+  void restore() {
+    const auto saved = checkpoints_.latest([this](const ResumeState& s) { check_fits(s); });
+    if (!saved) throw UserError(fmt::format("'{}' has no checkpoint to resume from", run_dir_));
+    const ResumeState& s = *saved;
+    if (s.success) throw UserError(fmt::format("the run in '{}' already succeeded", run_dir_));
+    loop_ = {s.timesteps, s.rollouts, s.evaluations, s.last_loss, s.has_loss, s.success, s.wall_s};
+    wall_before_ = s.wall_s;
+    torch::NoGradGuard no_grad;
+    std::memcpy(policy_.params().data_ptr<float>(), s.params.data(), s.params.size() * sizeof(float));
+    ppo_.optimizer().exp_avg() = Eigen::Map<const Eigen::VectorXf>(s.adam_m.data(), s.adam_m.size());
+    ppo_.optimizer().exp_avg_sq() = Eigen::Map<const Eigen::VectorXf>(s.adam_v.data(), s.adam_v.size());
+    ppo_.optimizer().steps() = s.adam_steps;
+    rng_restore(rng_policy_, s.rng_policy);
+    rng_restore(rng_shuffle_, s.rng_shuffle);
+    rng_restore(envs_.rng(), s.rng_env);
+    envs_.states() = Eigen::Map<const Eigen::MatrixXd>(s.env_states.data(), K_, D_);
+    for (int k = 0; k < K_; ++k) {
+      envs_.set_episode_steps(k, s.episode_steps[k]);
+      episode_starts_[k] = s.episode_starts[k];
+    }
+    if (curriculum_) curriculum_->from_json(s.curriculum);
+    std::ifstream in(run_dir_ + "/progress.csv");
     std::string line;
     std::getline(in, line);  // header
     while (std::getline(in, line))
-      if (!line.empty()) progress_rows.push_back(line);
-    if (static_cast<int>(progress_rows.size()) < st.rollouts)
+      if (!line.empty()) progress_rows_.push_back(line);
+    if (static_cast<int>(progress_rows_.size()) < s.rollouts)
       throw UserError(fmt::format("'{}/progress.csv' has {} rows, its checkpoint {} rollouts: the run folder is damaged",
-                                  run_dir, progress_rows.size(), st.rollouts));
-    progress_rows.resize(st.rollouts);
-  } else {
-    envs.reset_all();
-  }
-  write_file_atomic(run_dir + "/config.toml", config.to_toml());
-
-  auto save_progress = [&] {
-    std::string text = std::string(kProgressHeader) + "\n";
-    for (const auto& r : progress_rows) text += r + "\n";
-    write_file_atomic(run_dir + "/progress.csv", text);
-  };
-  auto meta = [&] {
-    auto m = policy_meta(model, "ppo", action_name);
-    m["timesteps"] = st.timesteps;
-    m["seed"] = config.seed;
-    record_test_error(m, config.test_error());
-    m["nlinkrl_version"] = "0.1.0";  // CMakeLists project(VERSION): keep the two together
-    return m;
-  };
-  auto capture = [&] {
-    const float* p = policy.params().data_ptr<float>();
-    st.params.assign(p, p + policy.params().numel());
-    const auto& m = ppo.optimizer().exp_avg();
-    st.adam_m.assign(m.data(), m.data() + m.size());
-    const auto& v = ppo.optimizer().exp_avg_sq();
-    st.adam_v.assign(v.data(), v.data() + v.size());
-    st.adam_steps = ppo.optimizer().steps();
-    st.rng_policy = rng_text(rng_policy);
-    st.rng_shuffle = rng_text(rng_shuffle);
-    st.rng_env = rng_text(envs.rng());
-    st.env_states.assign(envs.states().data(), envs.states().data() + envs.states().size());
-    st.episode_steps = envs.episode_steps();
-    st.episode_starts = episode_starts;
-    st.curriculum = curriculum ? curriculum->to_json() : nlohmann::json();
-  };
-
-  EvalProtocol protocol = EvalProtocol::from_task(model.task());
-  protocol.n_eval = config.eval.n_eval;
-  protocol.required = config.eval.required;
-  protocol.blowup = config.eval.blowup;
-  protocol.test_error = config.test_error();
-  ActorController live(policy, f_max);
-  EvalResult last_eval;
-  bool evaluated = false;
-
-  Eigen::MatrixXf obs(D, K), out;
-  Eigen::VectorXf values(K), final_values;
-  std::vector<float> log_probs(K);
-  std::vector<double> forces(K);
-  SpringDampers springs;
-  bool springs_off = false;  // the curriculum has finished and handed over its zeros
-  RolloutScore score;  // the adaptive curriculum's input: early terminations count as 0
-  const double wall_before = st.wall_s;
-  double rollout_s = 0, update_s = 0, eval_s = 0;  // where this session's time went
-  const long budget = config.budget();
-
-  if (!options.quiet)
-    fmt::print("nlinkrl train: {} links, {} actions, seed {}, budget {} timesteps, {} cop{}{}\n", model.links(),
-               action_name, config.seed, budget, K, K == 1 ? "y" : "ies",
-               curriculum ? ", curriculum " + curriculum->describe() : "");
-
-  // --- The loop: collect a rollout, maybe evaluate, update.
-  while (st.timesteps < budget && !st.success) {
-    const auto t_rollout = std::chrono::steady_clock::now();
-    buffer.clear();
-    score.clear();
-    for (int t = 0; t < n_steps; ++t) {
-      // Once finished the coefficients stay exactly zero: hand them over once, then the
-      // batch runs the unassisted system with no per-step curriculum cost at all.
-      if (curriculum && !springs_off) {
-        curriculum->apply(st.timesteps, envs, springs);
-        springs_off = curriculum->finished(st.timesteps);
-      }
-      // Observation = state; one actor and one critic call for the whole batch.
-      obs = envs.states().transpose().cast<float>();
-      float* obs_row = buffer.obs_row();
-      for (int k = 0; k < K; ++k)
-        for (int i = 0; i < D; ++i) obs_row[k * D + i] = obs(i, k);
-      policy.actor_forward(obs, out);
-      policy.critic_forward(obs, values);
-      float* act = buffer.action_row();
-      const GaussianHead gauss(policy.log_std());
-      for (int k = 0; k < K; ++k) {
-        if (policy.discrete()) {
-          const TwoWayHead head(out(0, k), out(1, k));
-          const int a = head.sample(uniform01(rng_policy));
-          act[k] = static_cast<float>(a);
-          log_probs[k] = head.log_prob(a);
-          forces[k] = a == 1 ? f_max : -f_max;
-        } else {
-          const float a = gauss.sample(out(0, k), standard_normal(rng_policy));
-          act[k] = a;  // the buffer keeps the unclipped sample; only the env sees the clip
-          log_probs[k] = gauss.log_prob(gauss.z(a, out(0, k)));
-          forces[k] = std::clamp(static_cast<double>(a), -1.0, 1.0) * f_max;
-        }
-      }
-      envs.step(forces.data());
-      if (curriculum) score.add(envs);
-      buffer.add(envs.rewards().data(), episode_starts.data(), values.data(), log_probs.data());
-      // Time-limit truncation is not a terminal state: bootstrap with V(final state).
-      for (int k = 0; k < K; ++k) {
-        if (!envs.truncated()[k]) continue;
-        Eigen::MatrixXf final_obs = envs.states().row(k).transpose().cast<float>();
-        policy.critic_forward(final_obs, final_values);
-        buffer.bootstrap_truncation(t, k, ppo_cfg.gamma, final_values[0]);
-      }
-      for (int k = 0; k < K; ++k) episode_starts[k] = envs.terminated()[k] || envs.truncated()[k];
-      envs.reset_done();
-      st.timesteps += K;
-    }
-    obs = envs.states().transpose().cast<float>();
-    policy.critic_forward(obs, values);
-    rollout_s += seconds_since(t_rollout);
-    buffer.compute_returns_and_advantages(values.data(), episode_starts.data(), ppo_cfg.gamma,
-                                          ppo_cfg.gae_lambda);
-    const double mean_reward = buffer.mean_reward();
-    ++st.rollouts;
-
-    // The paper's gate: evaluate when the rollout's mean reward and the last loss are good.
-    evaluated = false;
-    if (mean_reward > config.eval.reward_threshold && st.has_loss &&
-        st.last_loss < config.eval.loss_threshold) {
-      EvalProtocol gate = protocol;
-      gate.stop_early = true;  // the run only needs to know whether it passes
-      const auto t_eval = std::chrono::steady_clock::now();
-      last_eval = evaluate(model, live, gate, eval_seed(config.seed, st.evaluations++));
-      eval_s += seconds_since(t_eval);
-      evaluated = true;
-      st.success = last_eval.pass;
-    }
-    PpoLosses losses;
-    if (!st.success) {
-      const auto t_update = std::chrono::steady_clock::now();
-      losses = ppo.update(buffer, rng_shuffle);
-      update_s += seconds_since(t_update);
-      require_finite_training(losses.loss, policy.params().data_ptr<float>(),
-                              static_cast<std::size_t>(policy.params().numel()), st.timesteps, ppo_cfg.learning_rate);
-      st.last_loss = losses.loss;
-      st.has_loss = true;
-      if (curriculum) curriculum->on_rollout(score.value());
-    }
-
-    const double wall = wall_before + seconds_since(t_start);
-    const double rate = n_steps * K / std::max(1e-9, seconds_since(t_rollout));
-    const double level = curriculum ? curriculum->level(st.timesteps) : 0.0;
-    progress_rows.push_back(fmt::format(
-        "{},{},{:.6f},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6f},{},{},{},{:.3f},{:.0f}",
-        st.rollouts, st.timesteps, mean_reward, losses.loss, losses.policy_loss, losses.value_loss,
-        losses.entropy, losses.approx_kl, losses.clip_fraction, fixed::exp(policy.log_std()), level,
-        curriculum ? score.value() : 0.0,
-        // An evaluation stopped at its first failed test leaves eval_passed empty: it is not
-        // known how many would have passed (eval_pass says 0).
-        evaluated ? last_eval.tests : 0,
-        evaluated ? (last_eval.stopped_early ? std::string() : std::to_string(last_eval.passed)) : "0",
-        evaluated ? (last_eval.pass ? "1" : "0") : "", wall, rate));
-    save_progress();
-    if (!options.quiet) {
-      std::string eval_text;
-      if (evaluated)
-        eval_text = last_eval.pass ? fmt::format(" | eval PASS {}/{}", last_eval.passed, last_eval.tests)
-                                   : fmt::format(" | eval fail ({} of {} failed{})", last_eval.failed,
-                                                 last_eval.tests, last_eval.stopped_early ? ", stopped early" : "");
-      fmt::print("t {:>7} | reward {:.3f} | loss {:.4g} (pg {:.3g} vf {:.3g}) | std {:.3f}{} | {:.0f} steps/s{}\n",
-                 st.timesteps, mean_reward, losses.loss, losses.policy_loss, losses.value_loss,
-                 fixed::exp(policy.log_std()), curriculum ? fmt::format(" | cl {:.3f}", level) : "", rate,
-                 eval_text);
-      std::fflush(stdout);
-    }
-    if (st.rollouts % config.checkpoint_every == 0 || st.success || st.timesteps >= budget) {
-      st.wall_s = wall;
-      capture();
-      checkpoints.save(st, actor_module(policy, f_max), meta());
-    }
+                                  run_dir_, progress_rows_.size(), s.rollouts));
+    progress_rows_.resize(s.rollouts);
   }
 
-  // --- The final policy, re-tested on fresh initial states (one pass is not proof).
-  save_policy(run_dir + "/policy.pt", actor_module(policy, f_max), meta());
-  nlohmann::json reeval = nlohmann::json::array();
-  for (int set = 0; set < config.eval.reeval_sets; ++set) {
-    const auto seed = reeval_seed(config.seed, set);
-    const EvalResult r = evaluate(model, live, protocol, seed);
-    reeval.push_back({{"seed", seed}, {"passed", r.passed}, {"tests", r.tests}, {"pass", r.pass}});
+  // The final policy, re-tested on fresh initial states (one pass is not proof).
+  TrainSummary finish() {
+    save_policy(run_dir_ + "/policy.pt", actor_module(policy_, f_max_), meta());
+    TrainSummary out;
+    for (int set = 0; set < config_.eval.reeval_sets; ++set) {
+      const auto seed = reeval_seed(config_.seed, set);
+      const EvalResult r = evaluate(model_, live_, protocol_, seed);
+      out.reeval.push_back({seed, r.passed, r.tests, r.pass});
+    }
+    out.success = loop_.success;
+    out.timesteps = loop_.timesteps;
+    out.wall_s = wall();
+    out.eval_passed = last_eval_.passed;  // 0 if the last evaluation stopped early
+    out.eval_stopped_early = last_eval_.stopped_early;
+    out.eval_tests = model_.task().n_test;
+    out.test_error = config_.test_error();
+    out.evaluations = loop_.evaluations;
+    out.seed = config_.seed;
+    out.links = model_.links();
+    out.action = action_name_;
+    out.copies = K_;
+    out.curriculum = curriculum_ ? curriculum_->describe() : "none";
+    out.rollout_s = rollout_s_;
+    out.update_s = update_s_;
+    out.eval_s = eval_s_;
+    write_file_atomic(run_dir_ + "/summary.json", out.to_json().dump(2) + "\n");
+    if (!options_.quiet) {
+      fmt::print("nlinkrl train: {} after {} timesteps in {:.2f} s; re-evaluation passes:",
+                 out.success ? "SUCCESS" : "no success", out.timesteps, out.wall_s);
+      for (const auto& r : out.reeval) fmt::print(" {}/{}", r.passed, r.tests);
+      fmt::print("\n  {}/policy.pt, summary.json, progress.csv, config.toml\n", run_dir_);
+    }
+    return out;
   }
-  const double wall_total = wall_before + seconds_since(t_start);
-  nlohmann::json summary = {
-      {"success", st.success},
-      {"timesteps", st.timesteps},
-      {"wall_s", wall_total},
-      {"eval_passed", last_eval.passed},  // 0 if the last evaluation stopped early
-      {"eval_stopped_early", last_eval.stopped_early},
-      {"eval_tests", model.task().n_test},
-      {"test_error", test_error_name(config.test_error())},
-      {"evaluations", st.evaluations},
-      {"seed", config.seed},
-      {"links", model.links()},
-      {"action", action_name},
-      {"copies", K},
-      {"curriculum", curriculum ? curriculum->describe() : "none"},
-      {"reeval", reeval},
+
+  // Fixed for the run.
+  const TrainConfig& config_;
+  const std::string run_dir_;
+  const TrainOptions options_;
+  const PendulumModel model_;  // the unassisted system (evaluation); the batch adds the springs
+  const int K_, D_, n_steps_;
+  const double f_max_;
+  const long budget_;
+  const std::string action_name_;
+  const std::chrono::steady_clock::time_point t_start_ = std::chrono::steady_clock::now();
+
+  // The learning system.
+  PendulumBatch envs_;
+  ActorCritic policy_;
+  Ppo ppo_;
+  RolloutBuffer buffer_;
+  std::unique_ptr<CurriculumPolicy> curriculum_;
+  std::mt19937_64 rng_policy_, rng_shuffle_;
+  CheckpointManager checkpoints_;
+  const EvalProtocol protocol_;
+  ActorController live_;
+
+  // The loop's state.
+  LoopState loop_;
+  double wall_before_ = 0;
+  std::vector<std::uint8_t> episode_starts_;
+  std::vector<std::string> progress_rows_;
+  EvalResult last_eval_;
+  SpringDampers springs_;
+  bool springs_off_ = false;  // the curriculum has finished and handed over its zeros
+  RolloutScore score_;        // the adaptive curriculum's input: early terminations count as 0
+  double rollout_s_ = 0, update_s_ = 0, eval_s_ = 0;  // where this session's time went
+
+  // Scratch, allocated once.
+  Eigen::MatrixXf obs_, out_;
+  Eigen::VectorXf values_, final_values_;
+  std::vector<float> log_probs_;
+  std::vector<double> forces_;
+};
+
+}  // namespace
+
+int TrainSummary::reeval_passed() const {
+  int n = 0;
+  for (const auto& r : reeval) n += r.passed;
+  return n;
+}
+
+int TrainSummary::reeval_tests() const {
+  int n = 0;
+  for (const auto& r : reeval) n += r.tests;
+  return n;
+}
+
+nlohmann::json TrainSummary::to_json() const {
+  nlohmann::json sets = nlohmann::json::array();
+  for (const auto& r : reeval) sets.push_back({{"seed", r.seed}, {"passed", r.passed}, {"tests", r.tests}, {"pass", r.pass}});
+  return {
+      {"success", success},
+      {"timesteps", timesteps},
+      {"wall_s", wall_s},
+      {"eval_passed", eval_passed},
+      {"eval_stopped_early", eval_stopped_early},
+      {"eval_tests", eval_tests},
+      {"test_error", test_error_name(test_error)},
+      {"evaluations", evaluations},
+      {"seed", seed},
+      {"links", links},
+      {"action", action},
+      {"copies", copies},
+      {"curriculum", curriculum},
+      {"reeval", sets},
       {"time_s", {{"rollouts", rollout_s}, {"updates", update_s}, {"evaluations", eval_s}}},
   };
-  write_file_atomic(run_dir + "/summary.json", summary.dump(2) + "\n");
-  if (!options.quiet) {
-    fmt::print("nlinkrl train: {} after {} timesteps in {:.2f} s; re-evaluation passes:", st.success ? "SUCCESS" : "no success",
-               st.timesteps, wall_total);
-    for (const auto& r : reeval) fmt::print(" {}/{}", r["passed"].get<int>(), r["tests"].get<int>());
-    fmt::print("\n  {}/policy.pt, summary.json, progress.csv, config.toml\n", run_dir);
-  }
-  return summary;
+}
+
+TrainSummary train(const TrainConfig& config, const std::string& run_dir, bool resume, const TrainOptions& options) {
+  config.validate();
+  std::error_code ec;
+  fs::create_directories(run_dir, ec);
+  if (ec) throw UserError(fmt::format("cannot create run directory '{}': {}", run_dir, ec.message()));
+  return TrainingRun(config, run_dir, options).run(resume);
 }
 
 }  // namespace nlinkrl

@@ -38,23 +38,18 @@ std::string duration(double s) {
   return fmt::format("{:.1f} h", s / 3600);
 }
 
-std::vector<std::string> row_of(const SweepCell& cell, bool seed_axis, const nlohmann::json& s) {
+std::vector<std::string> row_of(const SweepCell& cell, bool seed_axis, const TrainSummary& s) {
   std::vector<std::string> row = {std::to_string(cell.index)};
   row.insert(row.end(), cell.labels.begin(), cell.labels.end());
   if (!seed_axis) row.push_back(std::to_string(cell.config.seed));
-  int reeval_passed = 0, reeval_tests = 0;
-  for (const auto& r : s.at("reeval")) {
-    reeval_passed += r.at("passed").get<int>();
-    reeval_tests += r.at("tests").get<int>();
-  }
-  row.push_back(s.at("success").get<bool>() ? "true" : "false");
-  row.push_back(std::to_string(s.at("timesteps").get<long>()));
-  row.push_back(fmt::format("{:.3f}", s.at("wall_s").get<double>()));
-  row.push_back(std::to_string(s.at("eval_passed").get<int>()));
-  row.push_back(std::to_string(s.at("eval_tests").get<int>()));
-  row.push_back(std::to_string(reeval_passed));
-  row.push_back(std::to_string(reeval_tests));
-  row.push_back(std::to_string(s.value("evaluations", 0)));
+  row.push_back(s.success ? "true" : "false");
+  row.push_back(std::to_string(s.timesteps));
+  row.push_back(fmt::format("{:.3f}", s.wall_s));
+  row.push_back(std::to_string(s.eval_passed));
+  row.push_back(std::to_string(s.eval_tests));
+  row.push_back(std::to_string(s.reeval_passed()));
+  row.push_back(std::to_string(s.reeval_tests()));
+  row.push_back(std::to_string(s.evaluations));
   return row;
 }
 
@@ -138,10 +133,9 @@ SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const Sweep
         const auto summary = train(cell.config, run_dir, false, topt);
         results.append(row_of(cell, seed_axis, summary));
         if (!o.keep_checkpoints) fs::remove_all(run_dir + "/checkpoints");
-        outcome = summary.at("success").get<bool>()
-                      ? fmt::format("success at {} steps", summary.at("timesteps").get<long>())
-                      : fmt::format("no success in {} steps", summary.at("timesteps").get<long>());
-        outcome += fmt::format(", {:.1f} s", summary.at("wall_s").get<double>());
+        outcome = summary.success ? fmt::format("success at {} steps", summary.timesteps)
+                                  : fmt::format("no success in {} steps", summary.timesteps);
+        outcome += fmt::format(", {:.1f} s", summary.wall_s);
       } catch (const std::exception& e) {
         ok = false;
         std::string what = e.what();

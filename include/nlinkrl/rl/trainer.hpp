@@ -3,13 +3,15 @@
 #pragma once
 
 #include <cstddef>
-
+#include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "nlinkrl/config/train_config.hpp"
+#include "nlinkrl/eval/test_error.hpp"
 
 namespace nlinkrl {
 
@@ -22,10 +24,38 @@ struct TrainOptions {
 void require_finite_training(double loss, const float* params, std::size_t n_params, long timesteps,
                              double learning_rate);
 
-// Runs (or, with resume = true, continues) the training in `run_dir`; returns summary.json's
-// contents. Exceptions: UserError for anything the user can fix.
-nlohmann::json train(const TrainConfig& config, const std::string& run_dir, bool resume,
-                     const TrainOptions& options = {});
+// What a run ends with (summary.json): the outcome, the last evaluation, the fresh test sets.
+struct TrainSummary {
+  struct ReevalSet {
+    std::uint64_t seed = 0;
+    int passed = 0, tests = 0;
+    bool pass = false;
+  };
+  bool success = false;
+  long timesteps = 0;
+  double wall_s = 0;
+  int eval_passed = 0;  // of the last evaluation; 0 if it stopped at its first failed test
+  bool eval_stopped_early = false;
+  int eval_tests = 0;
+  TestError test_error = TestError::kPositions;
+  int evaluations = 0;
+  std::uint64_t seed = 0;
+  int links = 0;
+  std::string action;
+  int copies = 1;
+  std::string curriculum;
+  std::vector<ReevalSet> reeval;
+  double rollout_s = 0, update_s = 0, eval_s = 0;  // this session's time, by phase
+
+  int reeval_passed() const;
+  int reeval_tests() const;
+  nlohmann::json to_json() const;
+};
+
+// Runs (or, with resume = true, continues) the training in `run_dir`: config.toml,
+// progress.csv, checkpoints/, policy.pt, summary.json. UserError for anything the user can fix.
+TrainSummary train(const TrainConfig& config, const std::string& run_dir, bool resume,
+                   const TrainOptions& options = {});
 
 // Builds the configured curriculum (nullptr when none); UserError on a bad one.
 class CurriculumPolicy;
