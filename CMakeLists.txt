@@ -24,6 +24,26 @@ elseif(NLINKRL_ISA)
   add_compile_options(-march=${NLINKRL_ISA})
 endif()
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# tools/fuzz.sh builds build-fuzz/ with clang and this on: the libraries instrumented for
+# libFuzzer + ASan + UBSan and the targets of tests/fuzz/ (`cmake --build build-fuzz --target fuzz_targets`).
+option(NLINKRL_FUZZ "build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
+if(NLINKRL_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "NLINKRL_FUZZ needs clang (CXX=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+# tools/sanitize.sh builds build-asan/ with this on: every target of ours under ASan + UBSan,
+# any UB fatal (no recover) so ctest sees it as a failure.
+option(NLINKRL_SANITIZE "build with -fsanitize=address,undefined (tools/sanitize.sh)" OFF)
+if(NLINKRL_SANITIZE)
+  set(NLINKRL_SANITIZE_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer
+    -fno-sanitize-recover=undefined)
+  add_compile_options(${NLINKRL_SANITIZE_FLAGS})
+  add_link_options(${NLINKRL_SANITIZE_FLAGS})
+endif()
 
 # Every dependency is a Debian package (tools/setup.sh installs them).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -94,7 +114,8 @@ if(MUJOCO_LIBRARY AND MUJOCO_INCLUDE_DIR)
 endif()
 
 enable_testing()
-file(GLOB_RECURSE NLINKRL_TEST_SOURCES CONFIGURE_DEPENDS tests/*.cpp)
+# Not recursive: tests/fuzz/ holds libFuzzer targets with their own main (tools/fuzz.sh).
+file(GLOB NLINKRL_TEST_SOURCES CONFIGURE_DEPENDS tests/*.cpp)
 add_executable(nlinkrl_tests ${NLINKRL_TEST_SOURCES})
 target_compile_options(nlinkrl_tests PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl_tests PRIVATE nlinkrl_torch Catch2::Catch2)
@@ -128,3 +149,7 @@ add_test(NAME python_arms_table COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/too
 add_test(NAME slurm_array_sweep
   COMMAND ${CMAKE_SOURCE_DIR}/tools/slurm/test_local.sh $<TARGET_FILE:nlinkrl>)
 set_tests_properties(slurm_array_sweep PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+
+if(NLINKRL_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()

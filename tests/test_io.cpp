@@ -224,3 +224,17 @@ TEST_CASE("policy files record the test-error criterion, older files have none",
   p.meta["test_error"] = 3;
   CHECK_THAT(one_line([&] { test_error_from_meta(p.meta); }), Catch::Contains("not a string"));
 }
+
+// tests/fuzz/regressions/policy_meta: inputs fuzz_policy_meta found escaping as json::type_error
+// (the CLI's "internal error", exit 1) instead of a one-line UserError.
+TEST_CASE("fuzz regressions: a meta.json of the wrong shape is a one-line UserError", "[io][policy][errors]") {
+  int inputs = 0;
+  for (const auto& e : std::filesystem::directory_iterator(NLINKRL_SOURCE_DIR "/tests/fuzz/regressions/policy_meta")) {
+    std::ifstream in(e.path(), std::ios::binary);
+    const std::string text((std::istreambuf_iterator<char>(in)), {});
+    INFO(e.path().string() << ": " << text);
+    CHECK_THROWS_AS(nlinkrl::parse_policy_meta(text, "fuzz.pt"), nlinkrl::UserError);
+    ++inputs;
+  }
+  CHECK(inputs >= 3);
+}

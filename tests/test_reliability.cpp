@@ -204,7 +204,7 @@ TEST_CASE("an unusable newest checkpoint is named and the next one used; the res
   fs::copy(resumed, base + "/copy_text", fs::copy_options::recursive);
   auto r = run_cli("train --resume " + base + "/copy_text --max-steps 5120 --quiet");
   CHECK(r.code == 0);
-  CHECK_THAT(r.out, Catch::Contains("is unusable (is not valid JSON)"));
+  CHECK_THAT(r.out, Catch::Contains("is not valid JSON)"));
   std::ofstream(newest) << R"({"format": "nlinkrl-resume", "timesteps": "many"})";
   fs::copy(resumed, base + "/copy_shape", fs::copy_options::recursive);
   r = run_cli("train --resume " + base + "/copy_shape --max-steps 5120 --quiet");

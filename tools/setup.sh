@@ -10,6 +10,7 @@ PACKAGES=(
   libmujoco-dev                          # independent reference: tests and `nlinkrl bench env`
   python3 python3-torch python3-numpy python3-matplotlib
   slurm-wlm munge                        # the real single-node Slurm test of sweeps (tools/slurm)
+  clang libclang-rt-14-dev               # tools/fuzz.sh: clang++ and libclang_rt.fuzzer/asan/ubsan
 )
 
 missing=()

@@ -1,8 +1,13 @@
 #!/usr/bin/env bash
 # The README's test command: install what is missing, build, run the Catch2 suite via ctest.
+# NLINKRL_SANITIZERS=1 then runs the same suite under ASan + UBSan (tools/sanitize.sh) and the
+# fuzz targets (tools/fuzz.sh). They are not yet on by default: the instrumented build takes
+# ~50 min on this shared 2-core machine and its suite has not had a complete run yet.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 "$root/tools/setup.sh"
 "$root/tools/build.sh"
-cd "${NLINKRL_BUILD_DIR:-$root/build}"
-ctest --output-on-failure -j "$(nproc)" --timeout 900
+(cd "${NLINKRL_BUILD_DIR:-$root/build}" && ctest --output-on-failure -j "$(nproc)" --timeout 900)
+[ "${NLINKRL_SANITIZERS:-0}" = 1 ] || exit 0
+"$root/tools/sanitize.sh"
+"$root/tools/fuzz.sh"

@@ -30,9 +30,9 @@ nlohmann::json ResumeState::to_json() const {
 }
 
 ResumeState ResumeState::from_json(const nlohmann::json& j) {
-  if (j.value("format", "") != "nlinkrl-resume") throw UserError("not an nlinkrl resume file");
   ResumeState s;
   try {
+    if (j.value("format", "") != "nlinkrl-resume") throw UserError("not an nlinkrl resume file");
     j.at("timesteps").get_to(s.timesteps);
     j.at("rollouts").get_to(s.rollouts);
     j.at("evaluations").get_to(s.evaluations);
@@ -129,6 +129,19 @@ void CheckpointManager::save(const ResumeState& state, const torch::jit::Module&
   }
 }
 
+ResumeState read_resume_state(const std::string& text, const std::string& path) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error&) {
+    throw UserError(fmt::format("resume file '{}' is not valid JSON", path));
+  }
+  if (!j.is_object()) throw UserError(fmt::format("resume file '{}' is not a JSON object", path));
+  ResumeState s = ResumeState::from_json(j);
+  s.check();
+  return s;
+}
+
 std::optional<ResumeState> CheckpointManager::latest(const std::function<void(const ResumeState&)>& fits) const {
   const auto all = saved_timesteps();
   if (all.empty()) return std::nullopt;
@@ -137,15 +150,11 @@ std::optional<ResumeState> CheckpointManager::latest(const std::function<void(co
     const std::string path = fmt::format("{}/resume_{:010d}.json", checkpoint_dir(), *t);
     std::string problem;
     try {
-      const auto j = nlohmann::json::parse(read_file(path));
-      ResumeState s = ResumeState::from_json(j);
-      s.check();
+      ResumeState s = read_resume_state(read_file(path), path);
       if (fits) fits(s);
       if (!newest_problem.empty() || t != all.rbegin())
         fmt::print(stderr, "nlinkrl: note: resuming from the older checkpoint '{}'\n", path);
       return s;
-    } catch (const nlohmann::json::parse_error&) {
-      problem = "is not valid JSON";
     } catch (const UserError& e) {
       problem = e.what();
     }

@@ -182,6 +182,29 @@ void check_tensor_records(const std::string& path, const torch::jit::Module& mod
 
 }  // namespace
 
+nlohmann::json parse_policy_meta(const std::string& text, const std::string& path) {
+  nlohmann::json meta;
+  try {
+    meta = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception&) {
+    throw UserError(fmt::format("policy file '{}': meta.json is not valid JSON", path));
+  }
+  if (!meta.is_object())
+    throw UserError(fmt::format("policy file '{}': meta.json is not a JSON object", path));
+  try {
+    if (meta.value("format", "") != kPolicyFormat)
+      throw UserError(fmt::format("policy file '{}': meta.json is not an nlinkrl policy's", path));
+    if (meta.value("format_version", 0) > kPolicyFormatVersion)
+      throw UserError(fmt::format("policy file '{}' has format version {} (this nlinkrl reads up to {})", path,
+                                  meta.value("format_version", 0), kPolicyFormatVersion));
+    model_from_meta(meta);  // validates the model and task now
+    test_error_from_meta(meta);
+  } catch (const nlohmann::json::exception& e) {
+    throw UserError(fmt::format("policy file '{}': meta.json has a field of the wrong type: {}", path, e.what()));
+  }
+  return meta;
+}
+
 LoadedPolicy load_policy(const std::string& path) {
   if (!std::ifstream(path).good()) throw UserError(fmt::format("policy file '{}' cannot be read", path));
   LoadedPolicy p;
@@ -204,25 +227,8 @@ LoadedPolicy load_policy(const std::string& path) {
   }
   if (extra["meta.json"].empty())
     throw UserError(fmt::format("policy file '{}' has no meta.json: not an nlinkrl policy", path));
-  try {
-    p.meta = nlohmann::json::parse(extra["meta.json"]);
-  } catch (const nlohmann::json::exception&) {
-    throw UserError(fmt::format("policy file '{}': meta.json is not valid JSON", path));
-  }
-  if (!p.meta.is_object())
-    throw UserError(fmt::format("policy file '{}': meta.json is not a JSON object", path));
-  std::optional<PendulumModel> model;
-  try {
-    if (p.meta.value("format", "") != kPolicyFormat)
-      throw UserError(fmt::format("policy file '{}': meta.json is not an nlinkrl policy's", path));
-    if (p.meta.value("format_version", 0) > kPolicyFormatVersion)
-      throw UserError(fmt::format("policy file '{}' has format version {} (this nlinkrl reads up to {})", path,
-                                  p.meta.value("format_version", 0), kPolicyFormatVersion));
-    model.emplace(model_from_meta(p.meta));  // validates the metadata now
-    test_error_from_meta(p.meta);
-  } catch (const nlohmann::json::exception& e) {
-    throw UserError(fmt::format("policy file '{}': meta.json has a field of the wrong type: {}", path, e.what()));
-  }
+  p.meta = parse_policy_meta(extra["meta.json"], path);
+  const std::optional<PendulumModel> model(model_from_meta(p.meta));
   p.module.eval();
   // One probe call: a module whose input width or output shape does not fit the metadata
   // is caught here with one line instead of deep inside an evaluation.

@@ -67,6 +67,38 @@ void rng_restore(Rng& r, const std::string& text) {
   if (!s) throw UserError("resume state: corrupt random-generator state");
 }
 
+// A run that wrote its summary.json after succeeding (not one killed before it could).
+bool finished_run(const std::string& run_dir) {
+  std::ifstream in(run_dir + "/summary.json");
+  if (!in) return false;
+  const auto j = nlohmann::json::parse(in, nullptr, false);
+  return j.is_object() && j.value("success", false) == true;
+}
+
+// The last evaluation recorded in progress rows (eval_tests, eval_passed, eval_pass columns;
+// eval_passed empty when it stopped early), so a resumed run reports what an uninterrupted one
+// does even when it evaluates no more.
+EvalResult last_evaluation(const std::vector<std::string>& rows) {
+  EvalResult e;
+  for (auto r = rows.rbegin(); r != rows.rend(); ++r) {
+    std::vector<std::string> cells;
+    std::stringstream s(*r);
+    std::string cell;
+    while (std::getline(s, cell, ',')) cells.push_back(cell);
+    if (cells.size() < 15 || cells[14].empty()) continue;
+    try {
+      e.tests = std::stoi(cells[12]);
+      e.stopped_early = cells[13].empty();
+      e.passed = e.stopped_early ? 0 : std::stoi(cells[13]);
+    } catch (const std::exception&) {
+      throw UserError(fmt::format("progress.csv row '{}' is damaged", *r));
+    }
+    e.pass = cells[14] == "1";
+    break;
+  }
+  return e;
+}
+
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -357,7 +389,10 @@ class TrainingRun {
     const auto saved = checkpoints_.latest([this](const ResumeState& s) { check_fits(s); });
     if (!saved) throw UserError(fmt::format("'{}' has no checkpoint to resume from", run_dir_));
     const ResumeState& s = *saved;
-    if (s.success) throw UserError(fmt::format("the run in '{}' already succeeded", run_dir_));
+    // The success checkpoint is written before policy.pt, the fresh test sets and summary.json:
+    // a run killed in between resumes into that final phase; one with its summary is done.
+    if (s.success && finished_run(run_dir_))
+      throw UserError(fmt::format("the run in '{}' already succeeded", run_dir_));
     loop_ = {s.timesteps, s.rollouts, s.evaluations, s.last_loss, s.has_loss, s.success, s.wall_s};
     wall_before_ = s.wall_s;
     torch::NoGradGuard no_grad;
@@ -383,6 +418,7 @@ class TrainingRun {
       throw UserError(fmt::format("'{}/progress.csv' has {} rows, its checkpoint {} rollouts: the run folder is damaged",
                                   run_dir_, progress_rows_.size(), s.rollouts));
     progress_rows_.resize(s.rollouts);
+    last_eval_ = last_evaluation(progress_rows_);  // summary.json reports it
   }
 
   // The final policy, re-tested on fresh initial states (one pass is not proof).

@@ -39,6 +39,10 @@ struct ResumeState {
   void check() const;
 };
 
+// The text of resume file `path` as latest() reads it: JSON, every field (from_json), check().
+// UserError naming the problem.
+ResumeState read_resume_state(const std::string& text, const std::string& path);
+
 class CheckpointManager {
  public:
   CheckpointManager(std::string run_dir, int keep);

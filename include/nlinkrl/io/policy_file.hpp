@@ -48,6 +48,9 @@ struct LoadedPolicy {
 };
 // Throws UserError with one line naming the problem: missing, truncated/corrupt, no meta.
 LoadedPolicy load_policy(const std::string& path);
+// The meta.json text of the policy file `path` (named in errors), checked as load_policy does:
+// a JSON object, nlinkrl's format and a readable version, a valid model, task and test_error.
+nlohmann::json parse_policy_meta(const std::string& text, const std::string& path);
 
 // UserError unless the policy controls an N-link system (meta and the network's input width).
 void require_links(const LoadedPolicy& policy, int links);

@@ -1,0 +1,28 @@
+# libFuzzer targets (tools/fuzz.sh): configured only with -DNLINKRL_FUZZ=ON and clang, in their
+# own build folder (build-fuzz/), where everything is compiled with
+# -fsanitize=fuzzer-no-link,address,undefined by the top-level CMakeLists.
+# For the policy and resume readers only they and what they reference are built (not the whole
+# nlinkrl_torch); a new dependency of theirs shows up as a link error here.
+add_library(nlinkrl_fuzz_readers STATIC
+  ${CMAKE_SOURCE_DIR}/src/io/policy_file.cpp ${CMAKE_SOURCE_DIR}/src/io/checkpoint_manager.cpp
+  ${CMAKE_SOURCE_DIR}/src/rl/actor_critic.cpp)
+target_link_libraries(nlinkrl_fuzz_readers PUBLIC nlinkrl_core ${TORCH_LIBRARIES})
+target_precompile_headers(nlinkrl_fuzz_readers PRIVATE <torch/torch.h> <torch/script.h>)
+
+foreach(target config sweep_spec policy_meta resume_state force_csv)
+  add_executable(fuzz_${target} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${target}.cpp)
+  target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
+  list(APPEND NLINKRL_FUZZ_TARGETS fuzz_${target})
+endforeach()
+# Parsers without LibTorch link the core only (no LibTorch start-up per process).
+target_link_libraries(fuzz_config PRIVATE nlinkrl_core)
+target_link_libraries(fuzz_force_csv PRIVATE nlinkrl_core)
+foreach(target policy_meta resume_state)
+  target_link_libraries(fuzz_${target} PRIVATE nlinkrl_fuzz_readers)
+endforeach()
+# SweepSpec::cell checks each curriculum with make_curriculum, which lives in the trainer.
+target_link_libraries(fuzz_sweep_spec PRIVATE nlinkrl_torch)
+foreach(target policy_meta resume_state)
+  target_precompile_headers(fuzz_${target} REUSE_FROM nlinkrl_fuzz_readers)
+endforeach()
+add_custom_target(fuzz_targets DEPENDS ${NLINKRL_FUZZ_TARGETS})
