@@ -17,6 +17,10 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 set(NLINKRL_ISA "" CACHE STRING "instruction-set level, e.g. x86-64-v3 (empty: the compiler's default)")
 option(NLINKRL_NATIVE "compile for the build machine's CPU (-march=native); the binary runs only on CPUs like this one" OFF)
 add_compile_options(-ffp-contract=off)
+# Position-independent everywhere, so the Python module (a shared object) can link the same
+# static libraries and the executables can reuse one precompiled header; without semantic
+# interposition GCC inlines as it does for an executable (no value changes, no slowdown).
+add_compile_options(-fPIC -fno-semantic-interposition)
 if(NLINKRL_NATIVE)
   message(WARNING "NLINKRL_NATIVE: the binary runs only on CPUs with this machine's instruction set")
   add_compile_options(-march=native)
@@ -126,3 +130,43 @@ add_test(NAME python_arms_table COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/too
 add_test(NAME slurm_array_sweep
   COMMAND ${CMAKE_SOURCE_DIR}/tools/slurm/test_local.sh $<TARGET_FILE:nlinkrl>)
 set_tests_properties(slurm_array_sweep PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+
+# The `nlinkrl` Python module (Debian's python3-dev + pybind11-dev; skipped when either is
+# missing): build/python/nlinkrl, importable with PYTHONPATH=build/python. Debian's
+# /usr/bin/python3 is the interpreter (its numpy, matplotlib, torch), whatever else is on PATH.
+if(EXISTS /usr/bin/python3 AND NOT Python_EXECUTABLE)
+  set(Python_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python 3 COMPONENTS Interpreter Development.Module)
+if(Python_FOUND)
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 2.6 CONFIG)
+endif()
+if(Python_FOUND AND pybind11_FOUND)
+  set(NLINKRL_PYTHON_DIR ${CMAKE_BINARY_DIR}/python/nlinkrl)
+  file(GLOB NLINKRL_PYTHON_SOURCES CONFIGURE_DEPENDS src/python/*.cpp)
+  # NO_EXTRAS: no LTO or stripping, so the module runs the libraries' code as compiled.
+  pybind11_add_module(nlinkrl_python MODULE NO_EXTRAS ${NLINKRL_PYTHON_SOURCES})
+  set_target_properties(nlinkrl_python PROPERTIES OUTPUT_NAME _nlinkrl LIBRARY_OUTPUT_DIRECTORY ${NLINKRL_PYTHON_DIR})
+  target_compile_options(nlinkrl_python PRIVATE ${NLINKRL_WARNINGS})
+  target_link_libraries(nlinkrl_python PRIVATE nlinkrl_torch)
+  configure_file(src/python/nlinkrl/__init__.py ${NLINKRL_PYTHON_DIR}/__init__.py COPYONLY)
+  message(STATUS "nlinkrl Python module: ${NLINKRL_PYTHON_DIR} (${Python_EXECUTABLE})")
+  set(NLINKRL_PYTHONPATH "PYTHONPATH=${CMAKE_BINARY_DIR}/python")
+  add_test(NAME python_module
+    COMMAND ${Python_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/python/test_module.py
+            --nlinkrl $<TARGET_FILE:nlinkrl> --models ${CMAKE_SOURCE_DIR}/models)
+  set_tests_properties(python_module PROPERTIES ENVIRONMENT "${NLINKRL_PYTHONPATH}" TIMEOUT 600)
+  add_test(NAME python_examples
+    COMMAND ${Python_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/python/test_examples.py
+            --examples ${CMAKE_SOURCE_DIR}/examples/python --models ${CMAKE_SOURCE_DIR}/models)
+  set_tests_properties(python_examples PROPERTIES ENVIRONMENT "${NLINKRL_PYTHONPATH}" TIMEOUT 600)
+else()
+  message(STATUS "nlinkrl Python module: skipped (needs python3-dev and pybind11-dev: tools/setup.sh)")
+endif()
+
+# `nlinkrl animate` end to end: GIF and MP4 frame counts read back (Pillow, ffprobe).
+add_test(NAME python_animate
+  COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/python/test_animate.py
+          --nlinkrl $<TARGET_FILE:nlinkrl> --models ${CMAKE_SOURCE_DIR}/models)
+set_tests_properties(python_animate PROPERTIES TIMEOUT 600)

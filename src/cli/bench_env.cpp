@@ -94,7 +94,7 @@ void bench_mujoco(benchmark::State& st, int links) {
 void register_env_benchmarks() {
   for (int links : {1, 2, 3}) {
     const int substeps = PendulumModel::default_substeps(links);
-    for (int copies : {1, 64}) {
+    for (int copies : {1, 64, 1024}) {
       register_bench(fmt::format("env/nlinkrl/links:{}/copies:{}", links, copies),
                      {{"bench", "env"}, {"impl", "nlinkrl"}, {"links", links}, {"copies", copies},
                       {"substeps", substeps}, {"threads", 1}},

@@ -105,6 +105,7 @@ int main(int argc, char** argv) {
   cli::add_train(app, run);
   cli::add_eval(app, run);
   cli::add_zone(app, run);
+  cli::add_animate(app, run);
   cli::add_lqr(app, run);
   cli::add_sweep(app, run);
   cli::add_simulate(app, run);

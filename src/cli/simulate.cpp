@@ -19,6 +19,7 @@ struct SimulateOptions {
   double force = 0;
   std::string force_csv;
   int steps = 500;
+  int digits = 12;
 };
 
 int run_simulate(const SimulateOptions& o, bool steps_given, const CLI::App& app) {
@@ -44,6 +45,7 @@ int run_simulate(const SimulateOptions& o, bool steps_given, const CLI::App& app
                                   forces.size(), steps));
   }
   if (steps < 0) throw UserError(fmt::format("--steps must be >= 0, got {}", steps));
+  if (o.digits < 1 || o.digits > 17) throw UserError(fmt::format("--digits must be in 1..17, got {}", o.digits));
 
   PendulumBatch batch(model, 1);
   for (int i = 0; i < d; ++i) batch.states()(0, i) = s0[i];
@@ -53,7 +55,7 @@ int run_simulate(const SimulateOptions& o, bool steps_given, const CLI::App& app
   std::string out = header + "\n";
   auto row = [&](int step) {
     out += fmt::format("{:.10g}", step * model.dt());
-    for (int i = 0; i < d; ++i) out += fmt::format(",{:.12g}", batch.states()(0, i));
+    for (int i = 0; i < d; ++i) out += fmt::format(",{:.{}g}", batch.states()(0, i), o.digits);
     out += '\n';
   };
   row(0);
@@ -86,6 +88,8 @@ void add_simulate(CLI::App& root, Runner& run) {
   app->add_option("--force-csv", o->force_csv, "file with one force [N] per line, one line per 0.02 s step")
       ->excludes(force);
   auto* steps = app->add_option("--steps", o->steps, "number of 0.02 s steps")->capture_default_str();
+  app->add_option("--digits", o->digits, "significant digits of the states (17: every double exactly)")
+      ->capture_default_str();
   app->callback([o, steps, app, &run] {
     const bool given = steps->count() > 0;
     run = [o, given, app] { return run_simulate(*o, given, *app); };
