@@ -65,10 +65,10 @@ class Scene:
     def __init__(self, ax, spec, runs, title):
         n, lengths = spec["links"], spec["lengths"]
         self.n, self.lengths, self.f_max = n, lengths, spec["force_max"]
-        chi_x, height = spec["chi_x"], sum(lengths)
-        half = max(chi_x + CART_W, 0.75 * height) + 0.15
+        chi_x = spec["chi_x"]
+        half, tall = Scene.extent(spec)
         ax.set_xlim(-half, half)
-        ax.set_ylim(-0.45, height + 0.15)
+        ax.set_ylim(-0.45, tall - 0.45)
         ax.set_aspect("equal")
         ax.set_yticks([])
         ax.set_xlabel("x [m]", fontsize=8)
@@ -90,6 +90,12 @@ class Scene:
         self.time = ax.text(0.02, 0.96, "", transform=ax.transAxes, fontsize=8, va="top")
         self.verdicts = [ax.text(0.02, 0.89 - 0.07 * i, "", transform=ax.transAxes, fontsize=8, va="top",
                                  color=COLOURS[run["index"]]) for i, (run, _, _) in enumerate(runs)]
+
+    @staticmethod
+    def extent(spec):
+        """Half the shown rail width and the shown height [m]: the rail to +-chi_x, the chain upright."""
+        height = sum(spec["lengths"])
+        return max(spec["chi_x"] + CART_W, 0.75 * height) + 0.15, height + 0.6
 
     def update(self, k, t, show_verdict, spec):
         self.time.set_text(f"t = {t:5.2f} s")
@@ -118,14 +124,20 @@ def build(spec):
         r["data"], r["header"], r["index"] = data, header, i
     beside = len(runs) > 1 and spec["layout"] == "beside"
     panels = len(runs) if beside else 1
-    width = 3.6 * panels + (0.4 if panels > 1 else 0.6)
-    height = 4.6 if n < 3 else 5.2
+    # Size from the scene's aspect (rail width over chain height): a wide 2-link rail gets a
+    # wide, low panel, a 3-link chain a taller one; the strips keep 0.8 in each.
+    half, tall = Scene.extent(spec)
+    aspect = 2 * half / tall
+    panel_w = min(6.4 / panels if beside else 6.4, max(3.0, 2.0 * aspect))
+    panel_h = min(3.2, panel_w / aspect)
+    width = panels * panel_w + 0.8
+    height = panel_h + 2 * 0.8 + 1.3
     dpi = 80
     # ffmpeg's yuv420p needs even pixel sizes
     px_w, px_h = 2 * round(width * dpi / 2), 2 * round(height * dpi / 2)
     fig = plt.figure(figsize=(px_w / dpi, px_h / dpi), dpi=dpi)
-    grid = fig.add_gridspec(3, panels, height_ratios=[3.2, 1, 1], hspace=0.45, left=0.12 / panels + 0.04,
-                            right=0.97, top=0.9, bottom=0.09, wspace=0.1)
+    grid = fig.add_gridspec(3, panels, height_ratios=[panel_h, 0.8, 0.8], hspace=0.5, left=0.6 / width,
+                            right=1 - 0.2 / width, top=1 - 0.45 / height, bottom=0.45 / height, wspace=0.1)
     title = spec["title"] or spec["system"]
     fig.suptitle(title, fontsize=9)
     scenes = []

@@ -26,8 +26,13 @@ echo "== its stability zone over phi1 x phi1dot (15x15 cells, 8 tests each; docs
 "$bin" zone "$out/train/policy.pt" --grid 15x15 --tests-per-cell 8 --out "$out/zone" | tail -n 3
 
 echo
+echo "== an animation of it from eval's first test state (8 s at 20 fps: rail, cart, links, force, strip chart) =="
+"$bin" animate "$out/train/policy.pt" --seconds 8 --fps 20 --out "$out/policy.gif"
+
+echo
 echo "quickstart: done"
 echo "  trajectory:  $out/simulate.csv   (t,x,phi1,xdot,phi1dot per 0.02 s)"
 echo "  run:         $out/train/   (policy.pt, summary.json, progress.csv, config.toml, checkpoints/)"
 echo "  zone:        $out/zone/zone.png  (zone.csv, zone.json)"
+echo "  animation:   $out/policy.gif"
 echo "  executable:  $bin   (try: $bin --help)"

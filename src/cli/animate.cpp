@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -163,7 +164,7 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
     task = task_from_meta(loaded->meta);
   } else {
     reject_ignored_model_flags(mo, app);
-    task = PendulumModel::default_task(mo.links);
+    task = PendulumModel(mo).task();  // validates the flags first; the task's defaults for N links
   }
   const PendulumModel model(mo, task);
   const int d = model.state_dim();
@@ -282,8 +283,8 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::error_code ec;
   const auto bytes = fs::file_size(f.out, ec);
-  fmt::print("{}: {} frames ({:g} s at {:g} fps), {} ({}), rendered in {:.1f} s, {} bytes\n", f.out, frames,
-             f.seconds, f.fps, model.describe(), f.layout, wall, ec ? 0 : bytes);
+  fmt::print("{}: {} frames ({:g} s at {:g} fps), {}{}, rendered in {:.1f} s, {} bytes\n", f.out, frames, f.seconds,
+             f.fps, model.describe(), runs.size() > 1 ? " (" + f.layout + ")" : "", wall, ec ? 0 : bytes);
   for (const Run& r : runs)
     fmt::print("  {}: e = {} ({}, chi_test = {:g}): {}\n", r.label,
                r.record.blew_up ? std::string("blew up") : fmt::format("{:.6g}", r.record.error),

@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 #include <pybind11/numpy.h>
+#include <pybind11/stl.h>
 
 #include "nlinkrl/env/pendulum_batch.hpp"
 #include "nlinkrl/python/bindings.hpp"
