@@ -166,7 +166,10 @@ def build(spec):
     q_max = max(1e-3, float(np.max(np.abs(q_all[np.isfinite(q_all)]))) * 1.1)
     ax_q.set_ylim(-q_max, q_max)
     ax_q.set_ylabel("x [m], φ [rad]", fontsize=7)
-    ax_q.legend(fontsize=6, loc="upper right", ncol=n + 1, frameon=False)
+    if len(runs) > 1:  # which line style is which run
+        for r in runs:
+            ax_q.plot([], [], styles[r["index"]], color="0.45", lw=1, label=r["label"].split(" ")[0])
+    ax_q.legend(fontsize=6, loc="upper right", ncol=n + 1 + (len(runs) if len(runs) > 1 else 0), frameon=False)
     ax_f.set_ylim(-1.1 * spec["force_max"], 1.1 * spec["force_max"])
     ax_f.set_ylabel("force [N]", fontsize=7)
     ax_f.set_xlabel("t [s]", fontsize=7)
