@@ -170,7 +170,11 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
   const int d = model.state_dim();
   if (!f.compare.empty()) {
     other = load_policy(f.compare);
-    require_links(*other, model.links());
+    try {
+      require_links(*other, model.links());
+    } catch (const UserError& e) {
+      throw UserError(fmt::format("--compare: {}", e.what()));
+    }
   }
   const double steps_exact = f.seconds / model.dt();
   const int steps = static_cast<int>(std::ceil(steps_exact - 1e-9));
