@@ -186,11 +186,14 @@ TEST_CASE("eval and zone judge by the policy's recorded criterion, and --test-er
           "[cli][eval][zone][criterion]") {
   using nlinkrl::TestError;
   const std::string dir = nlinkrl::test::fresh_dir("cli", "criterion", true);
-  // models/ppo_3link.pt predates the choice: it records nothing. Copies that record each.
-  // (On 400 steps its tests have not settled and the rates dominate the full-state norm.)
-  const std::string none = std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_3link.pt";
-  nlinkrl::LoadedPolicy p = nlinkrl::load_policy(none);
-  REQUIRE_FALSE(nlinkrl::test_error_from_meta(p.meta).has_value());
+  // A copy of models/ppo_3link.pt that records nothing, as files from before the choice; and
+  // copies that record each. (On 400 steps its tests have not settled and the rates dominate
+  // the full-state norm.)
+  nlinkrl::LoadedPolicy p = nlinkrl::load_policy(std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_3link.pt");
+  p.meta.erase("test_error");
+  const std::string none = dir + "/none.pt";
+  nlinkrl::save_policy(none, p.module, p.meta);
+  REQUIRE_FALSE(nlinkrl::test_error_from_meta(nlinkrl::load_policy(none).meta).has_value());
   for (TestError c : {TestError::kState, TestError::kPositions}) {
     nlinkrl::record_test_error(p.meta, c);
     nlinkrl::save_policy(dir + "/" + nlinkrl::test_error_name(c) + ".pt", p.module, p.meta);

@@ -89,26 +89,7 @@ Run simulate_run(const PendulumModel& model, const Eigen::RowVectorXd& s0, int s
   return r;
 }
 
-std::string find_animate_script(const std::string& given) {
-  if (!given.empty()) return given;
-  if (const char* env = std::getenv("NLINKRL_ANIMATE_SCRIPT")) return env;
-  std::vector<fs::path> candidates{fs::path(__FILE__).parent_path() / ".." / ".." / "tools" / "animate.py"};
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    candidates.push_back(exe.parent_path() / ".." / "tools" / "animate.py");
-    candidates.push_back(exe.parent_path() / "tools" / "animate.py");
-  }
-  for (const auto& c : candidates)
-    if (fs::exists(c, ec)) return fs::weakly_canonical(c, ec).string();
-  return "";
-}
 
-std::string quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
 
 // Runs the script; its output is shown only when it fails, as the error's one line (its last).
 void run_script(const std::string& cmd) {
@@ -209,7 +190,7 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
     s0 = tests.states().row(0);
   }
 
-  const std::string script = find_animate_script(f.script);
+  const std::string script = find_tool_script(f.script, "NLINKRL_ANIMATE_SCRIPT", "animate.py");
   if (script.empty()) throw UserError("tools/animate.py not found (give --script or NLINKRL_ANIMATE_SCRIPT)");
   if (!fs::is_regular_file(script)) throw UserError(fmt::format("--script: '{}' is not a file", script));
   const fs::path out_dir = fs::absolute(fs::path(f.out)).parent_path();
@@ -278,7 +259,7 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
 
   const auto t0 = std::chrono::steady_clock::now();
   try {
-    run_script(fmt::format("/usr/bin/python3 {} {} --out {}", quote(script), quote(json_path), quote(f.out)));
+    run_script(fmt::format("/usr/bin/python3 {} {} --out {}", shell_quote(script), shell_quote(json_path), shell_quote(f.out)));
   } catch (...) {
     for (const auto& t : temps) std::remove(t.c_str());
     throw;

@@ -40,4 +40,10 @@ CLI::Option* add_test_error_option(CLI::App& app, std::string& value, const std:
 // records, else (a file from before the choice existed) the paper's positions, said on stderr.
 TestError policy_test_error(const nlohmann::json& meta, const std::string& flag, const CLI::App& app);
 
+// A drawing script: `given` if set, else $ENV_VAR, else tools/NAME of the source tree or beside
+// the binary; "" when none exists.
+std::string find_tool_script(const std::string& given, const char* env_var, const char* name);
+// `s` in single quotes for /bin/sh.
+std::string shell_quote(const std::string& s);
+
 }  // namespace nlinkrl::cli

@@ -117,26 +117,7 @@ std::string overlay_for(const std::string& given, const std::string& an, const s
   return path;
 }
 
-std::string quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
 
-std::string find_plot_script(const std::string& given) {
-  if (!given.empty()) return given;
-  if (const char* env = std::getenv("NLINKRL_PLOT_ZONE")) return env;
-  std::vector<fs::path> candidates{fs::path(__FILE__).parent_path() / ".." / ".." / "tools" / "plot_zone.py"};
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    candidates.push_back(exe.parent_path() / ".." / "tools" / "plot_zone.py");
-    candidates.push_back(exe.parent_path() / "tools" / "plot_zone.py");
-  }
-  for (const auto& c : candidates)
-    if (fs::exists(c, ec)) return fs::weakly_canonical(c, ec).string();
-  return "";
-}
 
 int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
   use_threads(1);
@@ -181,7 +162,7 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
     owned.push_back(std::move(pc.controller));
     controllers.push_back(owned.back().get());
   }
-  const std::string script = f.no_plot ? "" : find_plot_script(f.plot_script);
+  const std::string script = f.no_plot ? "" : find_tool_script(f.plot_script, "NLINKRL_PLOT_ZONE", "plot_zone.py");
 
   // Every map's spec and directory first: bad input fails before any note or work.
   std::vector<std::pair<ZoneSpec, fs::path>> zones;
@@ -272,10 +253,10 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
       fmt::print(stderr, "nlinkrl: warning: tools/plot_zone.py not found: no zone.png (CSV and JSON written)\n");
       continue;
     }
-    std::string cmd = fmt::format("/usr/bin/python3 {} {} --json {} --out {}", quote(script),
-                                  quote((dir / "zone.csv").string()), quote((dir / "zone.json").string()),
-                                  quote((dir / "zone.png").string()));
-    if (!overlay.empty()) cmd += " --overlay " + quote(overlay);
+    std::string cmd = fmt::format("/usr/bin/python3 {} {} --json {} --out {}", shell_quote(script),
+                                  shell_quote((dir / "zone.csv").string()), shell_quote((dir / "zone.json").string()),
+                                  shell_quote((dir / "zone.png").string()));
+    if (!overlay.empty()) cmd += " --overlay " + shell_quote(overlay);
     cmd += " 2>&1";
     const int rc = std::system(cmd.c_str());
     if (rc != 0)
