@@ -80,12 +80,12 @@ target_link_libraries(nlinkrl_core PUBLIC Eigen3::Eigen fmt::fmt tomlplusplus::t
 
 # Parts on LibTorch: rl, eval, io. A precompiled <torch/torch.h> keeps rebuilds tolerable.
 file(GLOB_RECURSE NLINKRL_TORCH_SOURCES CONFIGURE_DEPENDS
-  src/rl/*.cpp src/eval/*.cpp src/io/*.cpp src/sweep/*.cpp)
+  src/rl/*.cpp src/train/*.cpp src/eval/*.cpp src/io/*.cpp src/sweep/*.cpp)
 add_library(nlinkrl_torch STATIC ${NLINKRL_TORCH_SOURCES})
 target_include_directories(nlinkrl_torch PUBLIC include)
 target_compile_options(nlinkrl_torch PRIVATE ${NLINKRL_WARNINGS})
 # Policy metadata records the version: the one of project(VERSION), written nowhere else.
-set_source_files_properties(src/rl/trainer.cpp PROPERTIES COMPILE_DEFINITIONS "NLINKRL_VERSION=\"${PROJECT_VERSION}\"")
+set_source_files_properties(src/train/trainer.cpp PROPERTIES COMPILE_DEFINITIONS "NLINKRL_VERSION=\"${PROJECT_VERSION}\"")
 target_link_libraries(nlinkrl_torch PUBLIC nlinkrl_core ${TORCH_LIBRARIES})
 target_precompile_headers(nlinkrl_torch PRIVATE <torch/torch.h> <torch/script.h>)
 
@@ -108,6 +108,8 @@ add_dependencies(nlinkrl nlinkrl_git_commit)
 set_source_files_properties(src/cli/main.cpp PROPERTIES COMPILE_DEFINITIONS
   "NLINKRL_VERSION=\"${PROJECT_VERSION}\";NLINKRL_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\";NLINKRL_ISA_NAME=\"${NLINKRL_ISA_NAME}\"")
 set_source_files_properties(${CMAKE_BINARY_DIR}/git_commit.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+# The drawing scripts of a build that is not installed: the source tree configured here.
+set_source_files_properties(src/cli/tool_script.cpp PROPERTIES COMPILE_DEFINITIONS "NLINKRL_TOOLS_DIR=\"${CMAKE_SOURCE_DIR}/tools\"")
 target_compile_options(nlinkrl PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl PRIVATE nlinkrl_torch CLI11::CLI11 benchmark::benchmark)
 target_precompile_headers(nlinkrl REUSE_FROM nlinkrl_torch)
@@ -123,6 +125,8 @@ file(GLOB NLINKRL_TEST_SOURCES CONFIGURE_DEPENDS tests/*.cpp)
 add_executable(nlinkrl_tests ${NLINKRL_TEST_SOURCES})
 target_compile_options(nlinkrl_tests PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl_tests PRIVATE nlinkrl_torch Catch2::Catch2)
+# src/ for the headers private to a part that its tests check (e.g. rl/ppo_loss.hpp).
+target_include_directories(nlinkrl_tests PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_precompile_headers(nlinkrl_tests REUSE_FROM nlinkrl_torch)
 target_compile_definitions(nlinkrl_tests PRIVATE
   NLINKRL_SOURCE_DIR="${CMAKE_SOURCE_DIR}" NLINKRL_BINARY="$<TARGET_FILE:nlinkrl>")

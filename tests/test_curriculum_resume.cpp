@@ -9,8 +9,8 @@
 
 #include "nlinkrl/curriculum/adaptive_curriculum.hpp"
 #include "nlinkrl/io/checkpoint_manager.hpp"
-#include "nlinkrl/io/threads.hpp"
-#include "nlinkrl/rl/trainer.hpp"
+#include "nlinkrl/util/threads.hpp"
+#include "nlinkrl/train/trainer.hpp"
 #include "temp_dir.hpp"
 
 using namespace nlinkrl;

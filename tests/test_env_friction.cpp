@@ -15,6 +15,7 @@
 #include "nlinkrl/env/pendulum_batch.hpp"
 #include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/eval/lqr.hpp"
+#include "linear_controller.hpp"
 
 using namespace nlinkrl;
 

@@ -11,6 +11,7 @@
 #include "nlinkrl/env/generalized_alpha.hpp"
 #include "nlinkrl/env/pendulum_batch.hpp"
 #include "nlinkrl/eval/lqr.hpp"
+#include "linear_controller.hpp"
 #include "nlinkrl/util/error.hpp"
 
 using namespace nlinkrl;

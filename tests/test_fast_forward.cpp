@@ -10,7 +10,7 @@
 #include "nlinkrl/eval/stability_zone.hpp"
 #include "nlinkrl/io/policy_controller.hpp"
 #include "nlinkrl/io/policy_file.hpp"
-#include "nlinkrl/io/threads.hpp"
+#include "nlinkrl/util/threads.hpp"
 
 using namespace nlinkrl;
 

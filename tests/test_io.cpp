@@ -9,6 +9,7 @@
 #include "nlinkrl/config/train_config.hpp"
 #include "nlinkrl/io/policy_file.hpp"
 #include "nlinkrl/rl/actor_controller.hpp"
+#include "nlinkrl/rl/actor_export.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "temp_dir.hpp"
 

@@ -19,7 +19,7 @@
 #include "cli_run.hpp"
 #include "nlinkrl/io/checkpoint_manager.hpp"
 #include "nlinkrl/io/policy_file.hpp"
-#include "nlinkrl/rl/trainer.hpp"
+#include "nlinkrl/train/trainer.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/dir_lock.hpp"
 #include "nlinkrl/util/error.hpp"

@@ -7,6 +7,7 @@
 #include "nlinkrl/rl/action_head.hpp"
 #include "nlinkrl/rl/actor_critic.hpp"
 #include "nlinkrl/rl/ppo.hpp"
+#include "rl/ppo_loss.hpp"  // private to rl/: the autograd loss
 #include "nlinkrl/rl/rollout_buffer.hpp"
 #include "nlinkrl/util/random.hpp"
 

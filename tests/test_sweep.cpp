@@ -19,7 +19,7 @@
 #include <catch2/catch.hpp>
 #include <fmt/format.h>
 
-#include "nlinkrl/rl/trainer.hpp"
+#include "nlinkrl/train/trainer.hpp"
 #include "nlinkrl/sweep/results_file.hpp"
 #include "nlinkrl/sweep/sweep_runner.hpp"
 #include "nlinkrl/sweep/sweep_spec.hpp"

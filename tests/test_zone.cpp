@@ -11,9 +11,10 @@
 
 #include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/eval/lqr.hpp"
+#include "linear_controller.hpp"
 #include "nlinkrl/eval/stability_zone.hpp"
 #include "nlinkrl/io/policy_file.hpp"
-#include "nlinkrl/io/threads.hpp"
+#include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/util/error.hpp"
 
 using namespace nlinkrl;

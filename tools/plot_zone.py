@@ -14,11 +14,17 @@ import json
 import os
 import sys
 
-import matplotlib
+try:
+    import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+except ImportError as e:  # a machine without tools/setup.sh: one line, not a traceback
+    package = {"numpy": "numpy (apt-get install python3-numpy)"}
+    print(f"plot_zone.py: error: needs {package.get(e.name, 'matplotlib (apt-get install python3-matplotlib)')}",
+          file=sys.stderr)
+    sys.exit(2)
 
 UNITS = {"x": "m", "xdot": "m/s"}
 PRETTY = {"x": "x", "xdot": r"\dot{x}"}

@@ -20,7 +20,7 @@
 #include "nlinkrl/eval/test_judge.hpp"
 #include "nlinkrl/io/policy_controller.hpp"
 #include "nlinkrl/io/policy_file.hpp"
-#include "nlinkrl/io/threads.hpp"
+#include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/parse.hpp"
@@ -90,26 +90,6 @@ Run simulate_run(const PendulumModel& model, const Eigen::RowVectorXd& s0, int s
 }
 
 
-
-// Runs the script; its output is shown only when it fails, as the error's one line (its last).
-void run_script(const std::string& cmd) {
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) throw UserError("cannot start /usr/bin/python3 for tools/animate.py");
-  std::string out;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  const int status = pclose(p);
-  const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  if (rc == 0) return;
-  if (rc == 127) throw UserError("animate needs /usr/bin/python3 (apt-get install python3)");
-  while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
-  std::string last = out.substr(out.rfind('\n') == std::string::npos ? 0 : out.rfind('\n') + 1);
-  const std::string prefix = "animate.py: error: ";
-  if (last.rfind(prefix, 0) == 0) last = last.substr(prefix.size());
-  throw UserError(last.empty() ? fmt::format("tools/animate.py failed (exit {})", rc)
-                               : fmt::format("tools/animate.py: {}", last));
-}
 
 int run_animate(const AnimateFlags& f, const CLI::App& app) {
   use_threads(1);
@@ -259,7 +239,9 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
 
   const auto t0 = std::chrono::steady_clock::now();
   try {
-    run_script(fmt::format("/usr/bin/python3 {} {} --out {}", shell_quote(script), shell_quote(json_path), shell_quote(f.out)));
+    // The script's output is shown only when it fails, as the error's one line (its last).
+    const ScriptResult r = run_python_script(script, {json_path, "--out", f.out});
+    if (r.exit_code != 0) throw UserError(r.error_line(script));
   } catch (...) {
     for (const auto& t : temps) std::remove(t.c_str());
     throw;

@@ -3,6 +3,8 @@
 #pragma once
 
 #include <functional>
+#include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json_fwd.hpp>
@@ -40,10 +42,19 @@ CLI::Option* add_test_error_option(CLI::App& app, std::string& value, const std:
 // records, else (a file from before the choice existed) the paper's positions, said on stderr.
 TestError policy_test_error(const nlohmann::json& meta, const std::string& flag, const CLI::App& app);
 
-// A drawing script: `given` if set, else $ENV_VAR, else tools/NAME of the source tree or beside
-// the binary; "" when none exists.
+// A drawing script: `given` if set, else $ENV_VAR, else tools/NAME beside the binary or in the
+// source tree recorded at configure time; "" when none exists.
 std::string find_tool_script(const std::string& given, const char* env_var, const char* name);
-// `s` in single quotes for /bin/sh.
-std::string shell_quote(const std::string& s);
+
+// What a script run ended with: its exit code and its stdout + stderr together.
+struct ScriptResult {
+  int exit_code = 0;
+  std::string output;
+  // The one line that says why it failed: its last line, without "NAME: error: ".
+  std::string error_line(const std::string& script) const;
+};
+// Runs /usr/bin/python3 SCRIPT ARGS... without a shell (arguments are passed as they are);
+// UserError when Python is missing or cannot be started.
+ScriptResult run_python_script(const std::string& script, const std::vector<std::string>& args);
 
 }  // namespace nlinkrl::cli

@@ -11,7 +11,7 @@
 #include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/io/policy_controller.hpp"
 #include "nlinkrl/io/policy_file.hpp"
-#include "nlinkrl/io/threads.hpp"
+#include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 
@@ -20,7 +20,7 @@ namespace {
 
 struct EvalFlags {
   std::string policy, dump_actions, test_error;
-  int tests = 0, n_eval = 5000, required = 0, dump_count = 64;
+  int tests = 0, n_eval = EvalProtocol{}.n_eval, required = 0, dump_count = 64;
   std::uint64_t seed = 12345;
   double max_test_error = 0, x_init = 0;
   ModelOptions model;

@@ -7,8 +7,9 @@
 #include "commands.hpp"
 #include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/eval/lqr.hpp"
+#include "nlinkrl/io/lqr_policy.hpp"
 #include "nlinkrl/io/policy_file.hpp"
-#include "nlinkrl/io/threads.hpp"
+#include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/util/error.hpp"
 
 namespace nlinkrl::cli {

@@ -6,7 +6,7 @@
 #include <fmt/format.h>
 
 #include "commands.hpp"
-#include "nlinkrl/io/threads.hpp"
+#include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/sweep/sweep_runner.hpp"
 #include "nlinkrl/util/error.hpp"
 

@@ -6,8 +6,8 @@
 #include <toml++/toml.h>
 
 #include "commands.hpp"
-#include "nlinkrl/io/threads.hpp"
-#include "nlinkrl/rl/trainer.hpp"
+#include "nlinkrl/util/threads.hpp"
+#include "nlinkrl/train/trainer.hpp"
 #include "nlinkrl/util/error.hpp"
 
 namespace nlinkrl::cli {
@@ -77,16 +77,21 @@ void add_train(CLI::App& root, Runner& run) {
   auto* cls = app->add_option("--cl-schedule", f->cl.schedule, "curriculum stages, e.g. \"1,8@5000;0.5,4@9000\"");
   auto* cld = app->add_option("--cl-decay-steps", f->cl.decay_steps, "timestep at which --cl-values reach 0");
   auto* clf = app->add_option("--cl-function", f->cl.function, "decay function")
+                  ->capture_default_str()
                   ->check(CLI::IsMember({"linear", "exponential", "quadratic", "sqrt", "discrete"}));
-  auto* clk = app->add_option("--cl-factor", f->cl.factor, "decay factor of the exponential function (0.005)");
-  auto* clz = app->add_option("--cl-damping", f->cl.damping, "damping ratio zeta [s]: d = zeta * k (0.1)");
+  auto* clk = app->add_option("--cl-factor", f->cl.factor, "decay factor of the exponential function")
+                  ->capture_default_str();
+  auto* clz = app->add_option("--cl-damping", f->cl.damping, "damping ratio zeta [s]: d = zeta * k")
+                  ->capture_default_str();
   auto* cla = app->add_flag("--cl-adaptive", f->cl.adaptive, "withdraw assistance on performance (docs/curriculum.md)");
   auto* clmin = app->add_option("--cl-min-step", f->cl.adaptive_params.min_step,
-                                "adaptive: fraction of the help left withdrawn per rollout at score 0 (0.5)");
+                                "adaptive: fraction of the help left withdrawn per rollout at score 0")
+                    ->capture_default_str();
   auto* clmax = app->add_option("--cl-max-step", f->cl.adaptive_params.max_step,
-                                "adaptive: ... at score 1 (0.8)");
+                                "adaptive: ... at score 1")->capture_default_str();
   auto* clfl = app->add_option("--cl-floor", f->cl.adaptive_params.floor,
-                               "adaptive: level below which the help ends for good (0.05)");
+                               "adaptive: level below which the help ends for good")
+                   ->capture_default_str();
   app->add_option("--threads", f->threads, "LibTorch/OpenBLAS threads (1 keeps runs deterministic)")->capture_default_str();
   app->add_flag("--quiet", f->quiet, "no progress lines");
 

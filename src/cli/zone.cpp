@@ -14,9 +14,10 @@
 
 #include "commands.hpp"
 #include "nlinkrl/eval/stability_zone.hpp"
+#include "nlinkrl/eval/zone_report.hpp"
 #include "nlinkrl/io/policy_controller.hpp"
 #include "nlinkrl/io/policy_file.hpp"
-#include "nlinkrl/io/threads.hpp"
+#include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/parse.hpp"
@@ -28,7 +29,7 @@ namespace fs = std::filesystem;
 
 struct ZoneFlags {
   std::string policy, axes, ranges, grid = "41x41", out = "zone", overlay, plot_script, test_error;
-  int tests_per_cell = 100, threads = 2, n_eval = 5000, batch = 4096;
+  int tests_per_cell = 100, threads = 2, n_eval = EvalProtocol{}.n_eval, batch = 4096;
   std::uint64_t seed = 1;
   double x_init = 0;
   ModelOptions model;
@@ -195,6 +196,7 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
   const TestError criterion = policy_test_error(loaded.meta, f.test_error, app);
 
   for (auto& [spec, dir] : zones) overlay_for(f.overlay, spec.axis[0].name, spec.axis[1].name);  // before any work
+  bool plot_failed = false;  // every map is still computed and written
   for (auto& [spec, dir] : zones) {
     spec.protocol.test_error = criterion;
     const std::string& an = spec.axis[0].name;
@@ -206,63 +208,40 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
     std::fflush(stdout);
     const std::string overlay = overlay_for(f.overlay, an, bn);
     const ZoneResult r = run_zone(model, spec, controllers);
-    const double area = zone_area(spec, r, 0.9);
+    const double area = zone_area(spec, r);
     write_file_atomic((dir / "zone.csv").string(), zone_csv(spec, r));
-
-    int cells_90 = 0;
-    for (int c = 0; c < nx * ny; ++c) cells_90 += r.passed[c] >= 0.9 * r.tests_per_cell;
-    const std::string title = fmt::format("{} {} policy: {}", model.describe(), loaded.meta.value("kind", "?"),
-                                          fs::path(f.policy).filename().string());
-    nlohmann::json j = {
-        {"policy", f.policy},
-        {"kind", loaded.meta.value("kind", "")},
-        {"system", model.describe()},
-        {"links", model.links()},
-        {"model", {{"length_scale", mo.length_scale}, {"mass_scale", mo.mass_scale}, {"friction", mo.friction},
-                   {"substeps", model.substeps()}}},
-        {"axes", {an, bn}},
-        {"units", {state_unit(an), state_unit(bn)}},
-        {"grid", {nx, ny}},
-        {"ranges", {{an, {spec.axis[0].lo, spec.axis[0].hi}}, {bn, {spec.axis[1].lo, spec.axis[1].hi}}}},
-        {"tests_per_cell", spec.tests_per_cell},
-        {"tests", static_cast<long long>(nx) * ny * spec.tests_per_cell},
-        {"seed", spec.seed},
-        {"x_init", task.x_init},
-        {"max_test_error", task.max_test_error},
-        {"test_error", test_error_name(criterion)},
-        {"n_eval", spec.protocol.n_eval},
-        {"threshold", 0.9},
-        {"cells_at_least_0_9", cells_90},
-        {"area_at_least_0_9", area},
-        {"area_units", fmt::format("{} * {}", state_unit(an), state_unit(bn))},
-        {"wall_seconds", r.wall_seconds},
-        {"test_steps", r.test_steps},
-        {"test_steps_per_second", r.test_steps / std::max(r.wall_seconds, 1e-9)},
-        {"threads", controllers.size()},
-        {"forward", forward_path},
-        {"title", title},
-        {"overlay", overlay.empty() ? nlohmann::json(nullptr) : nlohmann::json(overlay)},
-    };
+    ZoneSource source;
+    source.policy = f.policy;
+    source.kind = loaded.meta.value("kind", "");
+    source.title = fmt::format("{} {} policy: {}", model.describe(), loaded.meta.value("kind", "?"),
+                               fs::path(f.policy).filename().string());
+    source.forward = forward_path;
+    source.overlay = overlay;
+    source.threads = controllers.size();
+    const nlohmann::json j = zone_json(model, spec, r, source);
     write_file_atomic((dir / "zone.json").string(), j.dump(2) + "\n");
-    fmt::print("  {}: area(fraction >= 0.9) = {:.4g} {}*{} ({} cells), {:.1f} s, {:.3g} test-steps/s\n",
-               dir.string(), area, state_unit(an), state_unit(bn), cells_90, r.wall_seconds,
+    fmt::print("  {}: area(fraction >= {:g}) = {:.4g} {}*{} ({} cells), {:.1f} s, {:.3g} test-steps/s\n",
+               dir.string(), kZoneThreshold, area, state_unit(an), state_unit(bn), zone_cells(r), r.wall_seconds,
                r.test_steps / std::max(r.wall_seconds, 1e-9));
 
     if (f.no_plot) continue;
     if (script.empty()) {
-      fmt::print(stderr, "nlinkrl: warning: tools/plot_zone.py not found: no zone.png (CSV and JSON written)\n");
+      fmt::print(stderr, "nlinkrl: error: no zone.png: tools/plot_zone.py not found (zone.csv and zone.json are written)\n");
+      plot_failed = true;
       continue;
     }
-    std::string cmd = fmt::format("/usr/bin/python3 {} {} --json {} --out {}", shell_quote(script),
-                                  shell_quote((dir / "zone.csv").string()), shell_quote((dir / "zone.json").string()),
-                                  shell_quote((dir / "zone.png").string()));
-    if (!overlay.empty()) cmd += " --overlay " + shell_quote(overlay);
-    cmd += " 2>&1";
-    const int rc = std::system(cmd.c_str());
-    if (rc != 0)
-      fmt::print(stderr, "nlinkrl: warning: plotting failed (exit {}): no zone.png (CSV and JSON written)\n", rc);
+    std::vector<std::string> args{(dir / "zone.csv").string(), "--json", (dir / "zone.json").string(), "--out",
+                                  (dir / "zone.png").string()};
+    if (!overlay.empty()) args.insert(args.end(), {"--overlay", overlay});
+    const ScriptResult plot = run_python_script(script, args);
+    std::fwrite(plot.output.data(), 1, plot.output.size(), stdout);
+    if (plot.exit_code != 0) {
+      fmt::print(stderr, "nlinkrl: error: no zone.png: {} (zone.csv and zone.json are written)\n",
+                 plot.error_line(script));
+      plot_failed = true;
+    }
   }
-  return 0;
+  return plot_failed ? 2 : 0;
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "nlinkrl/env/model_fields.hpp"
 #include "nlinkrl/util/error.hpp"
 
 namespace nlinkrl {
@@ -26,30 +27,14 @@ struct Field {
 
 // The single table of every configurable value: loading, writing and the docs follow it.
 std::vector<Field> fields(TrainConfig& c) {
-  return {
-      {"model", "links", &c.model.links},
-      {"model", "cart_mass", &c.model.cart_mass},
-      {"model", "link_mass", &c.model.link_mass},
-      {"model", "link_length", &c.model.link_length},
-      {"model", "gravity", &c.model.gravity},
-      {"model", "length_scale", &c.model.length_scale},
-      {"model", "mass_scale", &c.model.mass_scale},
-      {"model", "friction", &c.model.friction},
-      {"model", "friction_eps", &c.model.friction_eps},
-      {"model", "friction_law", &c.model.friction_law},
-      {"model", "substeps", &c.model.substeps},
-      {"model", "integrator", &c.model.integrator},
-      {"model", "rho_inf", &c.model.rho_inf},
-      {"task", "force_max", &c.task.force_max},
-      {"task", "chi_x", &c.task.chi_x},
-      {"task", "chi_phi", &c.task.chi_phi},
-      {"task", "max_test_error", &c.task.max_test_error},
-      {"task", "w_p", &c.task.w_p},
-      {"task", "n_learn", &c.task.n_learn},
-      {"task", "max_episode_steps", &c.task.max_episode_steps},
-      {"task", "n_test", &c.task.n_test},
-      {"task", "x_init", &c.task.x_init},
-      {"task", "time_limit", &c.task.time_limit},
+  std::vector<Field> out;
+  visit_model_fields(c.model, [&](const char* key, auto& v, bool in_config, bool) {
+    if (in_config) out.push_back({"model", key, &v});
+  });
+  visit_task_fields(c.task, [&](const char* key, auto& v, bool in_config, bool) {
+    if (in_config) out.push_back({"task", key, &v});
+  });
+  std::vector<Field> rest{
       {"ppo", "learning_rate", &c.ppo.learning_rate},
       {"ppo", "n_steps", &c.ppo.n_steps},
       {"ppo", "batch_size", &c.ppo.batch_size},
@@ -89,6 +74,8 @@ std::vector<Field> fields(TrainConfig& c) {
       {"run", "checkpoint_every", &c.checkpoint_every},
       {"run", "keep_checkpoints", &c.keep_checkpoints},
   };
+  out.insert(out.end(), rest.begin(), rest.end());
+  return out;
 }
 
 std::string where(const std::string& path, const char* section, const char* key) {

@@ -10,7 +10,7 @@
 namespace nlinkrl {
 
 PendulumBatch::PendulumBatch(const PendulumModel& model, int copies, std::uint64_t seed)
-    : model_(model), k_(copies), dynamics_(model, copies > 0 ? copies : 1), rng_(seed) {
+    : model_(model), k_(copies), dynamics_(model_, copies > 0 ? copies : 1), rng_(seed) {
   if (copies < 1) throw UserError(fmt::format("copies must be >= 1, got {}", copies));
   const int d = model.state_dim();
   state_ = Eigen::MatrixXd::Zero(k_, d);
@@ -23,7 +23,7 @@ PendulumBatch::PendulumBatch(const PendulumModel& model, int copies, std::uint64
   terminated_.assign(k_, 0);
   truncated_.assign(k_, 0);
   episode_steps_.assign(k_, 0);
-  if (model.integrator() == Integrator::kGeneralizedAlpha) alpha_.emplace(model, k_);
+  if (model.integrator() == Integrator::kGeneralizedAlpha) alpha_.emplace(model_, k_);
   // Always one coefficient per part (zero = none), so a per-step hand-over never resizes.
   springs_.stiffness.assign(static_cast<size_t>(model.links()) + 1, 0.0);
   springs_.damping.assign(static_cast<size_t>(model.links()) + 1, 0.0);

@@ -20,21 +20,40 @@ bool positive_finite(double v) { return std::isfinite(v) && v > 0; }
 
 TaskParams PendulumModel::default_task(int links) {
   constexpr double pi = 3.14159265358979323846;
-  TaskParams t;
+  TaskParams t;  // 1 link: the struct's defaults
+  t.x_init = 0.05;
   switch (links) {
     case 1:
-      t = TaskParams{12.0, 1.2, pi / 20, 0.2, 0.5, 80000, 1280, 50, 0.05};
       break;
     case 2:
-      t = TaskParams{40.0, 3.6, pi / 10, 0.5, 0.5, 150000, 1536, 50, 0.05};
+      t.force_max = 40.0;
+      t.chi_x = 3.6;
+      t.chi_phi = pi / 10;
+      t.max_test_error = 0.5;
+      t.w_p = 0.5;
+      t.n_learn = 150000;
+      t.max_episode_steps = 1536;
       break;
     case 3:
-      t = TaskParams{60.0, 5.4, 3 * pi / 20, 0.75, 0.8, 350000, 2048, 70, 0.05};
+      t.force_max = 60.0;
+      t.chi_x = 5.4;
+      t.chi_phi = 3 * pi / 20;
+      t.max_test_error = 0.75;
+      t.w_p = 0.8;
+      t.n_learn = 350000;
+      t.max_episode_steps = 2048;
+      t.n_test = 70;
       break;
     default:
       // Beyond the paper: continue the table's trend (force and thresholds grow with N).
-      t = TaskParams{20.0 * links, 1.8 * links, links * pi / 20, 0.25 * links, 0.8,
-                     350000, 2048, 70, 0.05};
+      t.force_max = 20.0 * links;
+      t.chi_x = 1.8 * links;
+      t.chi_phi = links * pi / 20;
+      t.max_test_error = 0.25 * links;
+      t.w_p = 0.8;
+      t.n_learn = 350000;
+      t.max_episode_steps = 2048;
+      t.n_test = 70;
   }
   return t;
 }
@@ -52,7 +71,7 @@ PendulumModel::PendulumModel(const ModelOptions& o) : PendulumModel(o, default_t
 
 PendulumModel::PendulumModel(const ModelOptions& o, const TaskParams& task)
     : options_(o), task_(task), n_(o.links) {
-  require(o.links >= 1 && o.links <= 64, fmt::format("links must be in 1..64, got {}", o.links));
+  require(o.links >= 1 && o.links <= kMaxLinks, fmt::format("links must be in 1..{}, got {}", kMaxLinks, o.links));
   require(positive_finite(o.cart_mass), fmt::format("cart mass must be > 0, got {}", o.cart_mass));
   require(positive_finite(o.link_mass), fmt::format("link mass must be > 0, got {}", o.link_mass));
   require(positive_finite(o.link_length),

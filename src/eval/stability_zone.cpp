@@ -227,14 +227,18 @@ ZoneResult run_zone(const PendulumModel& model, const ZoneSpec& spec, const std:
   return r;
 }
 
-double zone_area(const ZoneSpec& spec, const ZoneResult& r, double threshold) {
-  const double cell = (spec.axis[0].hi - spec.axis[0].lo) / spec.axis[0].cells *
-                      (spec.axis[1].hi - spec.axis[1].lo) / spec.axis[1].cells;
+int zone_cells(const ZoneResult& r, double threshold) {
   int n = 0;
   for (int iy = 0; iy < r.cells_y; ++iy)
     for (int ix = 0; ix < r.cells_x; ++ix)
       if (r.fraction(ix, iy) >= threshold) ++n;
-  return n * cell;
+  return n;
+}
+
+double zone_area(const ZoneSpec& spec, const ZoneResult& r, double threshold) {
+  const double cell = (spec.axis[0].hi - spec.axis[0].lo) / spec.axis[0].cells *
+                      (spec.axis[1].hi - spec.axis[1].lo) / spec.axis[1].cells;
+  return zone_cells(r, threshold) * cell;
 }
 
 std::string zone_csv(const ZoneSpec& spec, const ZoneResult& r) {

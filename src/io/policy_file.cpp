@@ -12,6 +12,7 @@
 #include <caffe2/serialize/inline_container.h>
 #include <torch/csrc/jit/runtime/graph_executor.h>
 
+#include "nlinkrl/env/model_fields.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 
@@ -19,8 +20,10 @@ namespace nlinkrl {
 
 nlohmann::json policy_meta(const PendulumModel& model, const std::string& kind, const std::string& action) {
   const auto& o = model.options();
-  const auto& t = model.task();
   const bool defaults = o.friction_law == "tanh" && o.integrator == "rk4";
+  nlohmann::json fields_model, fields_task;
+  visit_model_fields(o, [&](const char* key, const auto& v, bool, bool) { fields_model[key] = v; });
+  visit_task_fields(model.task(), [&](const char* key, const auto& v, bool, bool) { fields_task[key] = v; });
   return {
       {"format", kPolicyFormat},
       {"format_version", defaults ? 1 : kPolicyFormatVersion},
@@ -28,17 +31,8 @@ nlohmann::json policy_meta(const PendulumModel& model, const std::string& kind, 
       {"action", action},
       {"links", model.links()},
       {"state_names", model.state_names()},
-      {"model",
-       {{"links", o.links}, {"cart_mass", o.cart_mass}, {"link_mass", o.link_mass},
-        {"link_length", o.link_length}, {"gravity", o.gravity}, {"length_scale", o.length_scale},
-        {"mass_scale", o.mass_scale}, {"friction", o.friction}, {"friction_eps", o.friction_eps},
-        {"friction_law", o.friction_law}, {"substeps", o.substeps}, {"integrator", o.integrator},
-        {"rho_inf", o.rho_inf}, {"dt", o.dt}}},
-      {"task",
-       {{"force_max", t.force_max}, {"chi_x", t.chi_x}, {"chi_phi", t.chi_phi},
-        {"max_test_error", t.max_test_error}, {"w_p", t.w_p}, {"n_learn", t.n_learn},
-        {"max_episode_steps", t.max_episode_steps}, {"n_test", t.n_test}, {"x_init", t.x_init},
-        {"time_limit", t.time_limit}}},
+      {"model", fields_model},
+      {"task", fields_task},
   };
 }
 
@@ -72,39 +66,27 @@ T field_or(const nlohmann::json& j, const char* section, const char* key, T fall
   return field<T>(j, section, key);
 }
 
+// Reads each field of env/model_fields.hpp's list; those a format-1 file lacks keep their default.
+struct MetaReader {
+  const nlohmann::json& meta;
+  const char* section;
+  template <class T>
+  void operator()(const char* key, T& v, bool /*in_config*/, bool since_v2) const {
+    v = since_v2 ? field_or<T>(meta, section, key, v) : field<T>(meta, section, key);
+  }
+};
+
 }  // namespace
 
 ModelOptions model_options_from_meta(const nlohmann::json& m) {
   ModelOptions o;
-  o.links = field<int>(m, "model", "links");
-  o.cart_mass = field<double>(m, "model", "cart_mass");
-  o.link_mass = field<double>(m, "model", "link_mass");
-  o.link_length = field<double>(m, "model", "link_length");
-  o.gravity = field<double>(m, "model", "gravity");
-  o.length_scale = field<double>(m, "model", "length_scale");
-  o.mass_scale = field<double>(m, "model", "mass_scale");
-  o.friction = field<double>(m, "model", "friction");
-  o.friction_eps = field<double>(m, "model", "friction_eps");
-  o.friction_law = field_or<std::string>(m, "model", "friction_law", o.friction_law);
-  o.substeps = field<int>(m, "model", "substeps");
-  o.integrator = field_or<std::string>(m, "model", "integrator", o.integrator);
-  o.rho_inf = field_or<double>(m, "model", "rho_inf", o.rho_inf);
-  o.dt = field<double>(m, "model", "dt");
+  visit_model_fields(o, MetaReader{m, "model"});
   return o;
 }
 
 TaskParams task_from_meta(const nlohmann::json& m) {
   TaskParams t;
-  t.force_max = field<double>(m, "task", "force_max");
-  t.chi_x = field<double>(m, "task", "chi_x");
-  t.chi_phi = field<double>(m, "task", "chi_phi");
-  t.max_test_error = field<double>(m, "task", "max_test_error");
-  t.w_p = field<double>(m, "task", "w_p");
-  t.n_learn = field<int>(m, "task", "n_learn");
-  t.max_episode_steps = field<int>(m, "task", "max_episode_steps");
-  t.n_test = field<int>(m, "task", "n_test");
-  t.x_init = field<double>(m, "task", "x_init");
-  t.time_limit = field_or<bool>(m, "task", "time_limit", t.time_limit);
+  visit_task_fields(t, MetaReader{m, "task"});
   return t;
 }
 
@@ -119,29 +101,6 @@ std::optional<TestError> test_error_from_meta(const nlohmann::json& meta) {
 
 PendulumModel model_from_meta(const nlohmann::json& meta) {
   return PendulumModel(model_options_from_meta(meta), task_from_meta(meta));
-}
-
-torch::jit::Module actor_module(const ActorCritic& policy, double force_max) {
-  torch::NoGradGuard no_grad;
-  torch::jit::Module m("NlinkrlActor");
-  const auto& layers = policy.actor_layers();
-  for (size_t i = 0; i < layers.size(); ++i) {
-    m.register_parameter(fmt::format("w{}", i), policy.weight(layers[i]).clone().detach(), false);
-    m.register_parameter(fmt::format("b{}", i), policy.bias(layers[i]).clone().detach(), false);
-  }
-  // Inside define() only torch.* functions resolve (no torch.nn.functional).
-  const std::string head = policy.discrete()
-      ? fmt::format("    i = torch.argmax(a, 1, True)\n"
-                    "    return (i.float() * 2.0 - 1.0) * {:.17g}\n", force_max)
-      : fmt::format("    return torch.clamp(a, -1.0, 1.0) * {:.17g}\n", force_max);
-  m.define(
-      "def forward(self, states):\n"
-      "    x = states.float()\n"
-      "    h = torch.tanh(torch.matmul(x, self.w0.t()) + self.b0)\n"
-      "    h = torch.tanh(torch.matmul(h, self.w1.t()) + self.b1)\n"
-      "    a = torch.matmul(h, self.w2.t()) + self.b2\n" + head);
-  m.eval();
-  return m;
 }
 
 void save_policy(const std::string& path, const torch::jit::Module& module, const nlohmann::json& meta) {

@@ -64,7 +64,8 @@ const std::map<std::string, Field>& fields() {
 }  // namespace
 
 EnvOptions env_options_from_kwargs(int links, const py::kwargs& kwargs) {
-  if (links < 1 || links > 64) throw UserError(fmt::format("links must be in 1..64, got {}", links));
+  if (links < 1 || links > PendulumModel::kMaxLinks)
+    throw UserError(fmt::format("links must be in 1..{}, got {}", PendulumModel::kMaxLinks, links));
   EnvOptions o;
   o.model.links = links;
   o.task = PendulumModel::default_task(links);

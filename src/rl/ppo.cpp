@@ -1,4 +1,5 @@
 #include "nlinkrl/rl/ppo.hpp"
+#include "ppo_loss.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -12,7 +12,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "nlinkrl/rl/trainer.hpp"
+#include "nlinkrl/train/trainer.hpp"
 #include "nlinkrl/sweep/results_file.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/dir_lock.hpp"

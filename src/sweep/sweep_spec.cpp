@@ -10,8 +10,7 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
-#include "nlinkrl/rl/trainer.hpp"
-#include "nlinkrl/curriculum/curriculum_policy.hpp"
+#include "nlinkrl/curriculum/curriculum_config.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/parse.hpp"
 #include "nlinkrl/util/read_file.hpp"

@@ -20,7 +20,11 @@ namespace nlinkrl {
 
 class PendulumBatch {
  public:
+  // The batch keeps its own copy of the model (no reference to outlive), which its dynamics
+  // and integrator refer to: so it is neither copied nor moved (hold it by unique_ptr).
   PendulumBatch(const PendulumModel& model, int copies, std::uint64_t seed = 0);
+  PendulumBatch(const PendulumBatch&) = delete;
+  PendulumBatch& operator=(const PendulumBatch&) = delete;
 
   const PendulumModel& model() const { return model_; }
   int copies() const { return k_; }
@@ -71,7 +75,7 @@ class PendulumBatch {
   void set_episode_steps(int copy, int steps) { episode_steps_[copy] = steps; }
 
  private:
-  const PendulumModel& model_;
+  const PendulumModel model_;
   int k_;
   Eigen::MatrixXd state_, stage_, k1_, k2_, k3_, k4_;
   ChainDynamics dynamics_;

@@ -54,6 +54,9 @@ struct ModelOptions {
 
 class PendulumModel {
  public:
+  // More links than this are refused (state and mass-matrix sizes stay small and stack-friendly).
+  static constexpr int kMaxLinks = 64;
+
   // Builds and validates; throws nlinkrl::UserError naming the bad value.
   explicit PendulumModel(const ModelOptions& options);
   PendulumModel(const ModelOptions& options, const TaskParams& task);

@@ -16,10 +16,10 @@
 namespace nlinkrl {
 
 struct EvalProtocol {
-  int n_test = 50;
-  int n_eval = 5000;
-  double x_init = 0.05;
-  double max_test_error = 0.2;  // chi_test
+  int n_test = TaskParams{}.n_test;  // the task's values: from_task(task)
+  int n_eval = 5000;                 // 100 s at h = 0.02 s (the paper's test length)
+  double x_init = TaskParams{}.x_init;
+  double max_test_error = TaskParams{}.max_test_error;  // chi_test
   int required = 0;             // 0 = all
   double blowup = 100.0;        // ||[q, qdot]||_inf above this (or non-finite) fails at once
   TestError test_error = TestError::kPositions;  // what e is taken over (the paper: q)

@@ -7,11 +7,8 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <nlohmann/json.hpp>
-#include <torch/script.h>
 
 #include "nlinkrl/env/pendulum_model.hpp"
-#include "nlinkrl/eval/controller.hpp"
 
 namespace nlinkrl {
 
@@ -37,23 +34,5 @@ void linearise_upright(const PendulumModel& model, Eigen::MatrixXd& A, Eigen::Ma
 LqrDesign design_lqr(const PendulumModel& model, const LqrWeights& w = {});
 // Eigenvalue moduli of Ad - Bd K.
 Eigen::VectorXd closed_loop_moduli(const LqrDesign& d);
-
-// TorchScript module "NlinkrlLqr": forward(states[B, D]) = clamp(-states K', +-force_max).
-torch::jit::Module lqr_module(const Eigen::RowVectorXd& K, double force_max);
-// Metadata: policy_meta(model, "lqr", "continuous") plus the design in meta["lqr"].
-nlohmann::json lqr_meta(const PendulumModel& model, const LqrWeights& w, const LqrDesign& d);
-
-// The same law in double precision, for tests.
-class LinearController : public Controller {
- public:
-  LinearController(Eigen::RowVectorXd K, double force_max) : K_(std::move(K)), fmax_(force_max) {}
-  void forces(const Eigen::MatrixXd& states, Eigen::VectorXd& forces) override {
-    forces = (-(states * K_.transpose())).array().max(-fmax_).min(fmax_).matrix();
-  }
-
- private:
-  Eigen::RowVectorXd K_;
-  double fmax_;
-};
 
 }  // namespace nlinkrl

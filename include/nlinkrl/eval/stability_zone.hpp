@@ -71,8 +71,11 @@ Eigen::MatrixXd zone_cell_states(const PendulumModel& model, const ZoneSpec& spe
 // a row's force may not depend on the other rows of the batch.
 ZoneResult run_zone(const PendulumModel& model, const ZoneSpec& spec, const std::vector<Controller*>& controllers);
 
-// Area (axis units^2) of the cells whose fraction is >= threshold.
-double zone_area(const ZoneSpec& spec, const ZoneResult& result, double threshold = 0.9);
+// A cell belongs to the zone when at least this fraction of its tests pass (paper 3.1).
+inline constexpr double kZoneThreshold = 0.9;
+// Cells whose fraction is >= threshold, and their area (axis units^2).
+int zone_cells(const ZoneResult& result, double threshold = kZoneThreshold);
+double zone_area(const ZoneSpec& spec, const ZoneResult& result, double threshold = kZoneThreshold);
 
 // The CSV of a zone: header "<ax>,<ay>,tests,passed,fraction", one row per cell (cell centres).
 std::string zone_csv(const ZoneSpec& spec, const ZoneResult& result);

@@ -11,7 +11,10 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
-#include <torch/script.h>
+
+namespace torch::jit {
+struct Module;  // torch/script.h: only checkpoint_manager.cpp, which saves it, needs the type
+}  // namespace torch::jit
 
 namespace nlinkrl {
 

@@ -14,7 +14,6 @@
 #include "nlinkrl/env/pendulum_model.hpp"
 #include "nlinkrl/eval/controller.hpp"
 #include "nlinkrl/eval/test_error.hpp"
-#include "nlinkrl/rl/actor_critic.hpp"
 
 namespace nlinkrl {
 
@@ -34,10 +33,6 @@ TaskParams task_from_meta(const nlohmann::json& meta);
 // written before the choice existed have none: nullopt. UserError on a bad value.
 void record_test_error(nlohmann::json& meta, TestError criterion);
 std::optional<TestError> test_error_from_meta(const nlohmann::json& meta);
-
-// TorchScript module of the deterministic actor (mean clipped to [-1, 1] times f_cart, or
-// argmax of the two logits for the discrete scheme).
-torch::jit::Module actor_module(const ActorCritic& policy, double force_max);
 
 // Writes module + meta.json atomically (temporary name, then rename).
 void save_policy(const std::string& path, const torch::jit::Module& module, const nlohmann::json& meta);

@@ -6,9 +6,7 @@
 #include <cstdint>
 #include <random>
 
-#include <torch/torch.h>
-
-#include "nlinkrl/config/train_config.hpp"
+#include "nlinkrl/rl/ppo_config.hpp"
 #include "nlinkrl/rl/actor_critic.hpp"
 #include "nlinkrl/rl/rollout_buffer.hpp"
 
@@ -22,14 +20,6 @@ struct PpoLosses {
   double approx_kl = 0;
   double clip_fraction = 0;
 };
-
-// The three loss terms for one minibatch, exposed for tests.
-struct PpoLossTerms {
-  torch::Tensor policy_loss, value_loss, entropy_loss, loss, ratio;
-};
-PpoLossTerms ppo_loss(const torch::Tensor& log_prob, const torch::Tensor& old_log_prob,
-                      torch::Tensor advantages, const torch::Tensor& returns,
-                      const torch::Tensor& values, const torch::Tensor& entropy, const PpoConfig& c);
 
 // Adam on one flat parameter vector, numerically as torch.optim.Adam (betas 0.9, 0.999).
 class FlatAdam {

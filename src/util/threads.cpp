@@ -1,4 +1,4 @@
-#include "nlinkrl/io/threads.hpp"
+#include "nlinkrl/util/threads.hpp"
 
 #include <dlfcn.h>
 

@@ -57,8 +57,4 @@ struct TrainSummary {
 TrainSummary train(const TrainConfig& config, const std::string& run_dir, bool resume,
                    const TrainOptions& options = {});
 
-// Builds the configured curriculum (nullptr when none); UserError on a bad one.
-class CurriculumPolicy;
-std::unique_ptr<CurriculumPolicy> make_curriculum(const CurriculumConfig& c, int links);
-
 }  // namespace nlinkrl

@@ -1,4 +1,4 @@
-#include "nlinkrl/rl/progress_row.hpp"
+#include "nlinkrl/train/progress_row.hpp"
 
 #include <fmt/format.h>
 

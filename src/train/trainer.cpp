@@ -1,4 +1,4 @@
-#include "nlinkrl/rl/trainer.hpp"
+#include "nlinkrl/train/trainer.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -23,8 +23,9 @@
 #include "nlinkrl/rl/action_head.hpp"
 #include "nlinkrl/rl/actor_controller.hpp"
 #include "nlinkrl/rl/actor_critic.hpp"
+#include "nlinkrl/rl/actor_export.hpp"
 #include "nlinkrl/rl/ppo.hpp"
-#include "nlinkrl/rl/progress_row.hpp"
+#include "nlinkrl/train/progress_row.hpp"
 #include "nlinkrl/rl/rollout_buffer.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
@@ -34,22 +35,6 @@
 
 namespace nlinkrl {
 namespace fs = std::filesystem;
-
-std::unique_ptr<CurriculumPolicy> make_curriculum(const CurriculumConfig& c, int links) {
-  if (!c.enabled()) {
-    if (c.adaptive) throw UserError("--cl-adaptive needs initial control values (--cl-values)");
-    return nullptr;
-  }
-  if (c.adaptive) {
-    if (!c.schedule.empty()) throw UserError("--cl-adaptive takes --cl-values, not a schedule");
-    return std::make_unique<AdaptiveCurriculum>(parse_double_list(c.values, "--cl-values"),
-                                                c.adaptive_params, c.damping, links);
-  }
-  const DecayFunction f = parse_decay_function(c.function);
-  Schedule s = c.schedule.empty() ? Schedule::from_values(c.values, c.decay_steps, links)
-                                  : Schedule::parse(c.schedule, links);
-  return std::make_unique<Curriculum>(std::move(s), f, c.factor, c.damping);
-}
 
 namespace {
 

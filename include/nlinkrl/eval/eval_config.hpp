@@ -1,0 +1,21 @@
+// The evaluation gate and protocol of paper 2.3 ([eval] in a config file); the protocol's
+// defaults are EvalProtocol's.
+#pragma once
+
+#include <string>
+
+#include "nlinkrl/eval/evaluator.hpp"
+
+namespace nlinkrl {
+
+struct EvalConfig {
+  double reward_threshold = 0.9;  // lambda_r: rollout mean reward that triggers an evaluation
+  double loss_threshold = 0.01;   // lambda_l: last update's loss that triggers an evaluation
+  int n_eval = EvalProtocol{}.n_eval;    // steps per test (100 s)
+  int required = EvalProtocol{}.required;  // tests that must pass; 0 = all n_test
+  double blowup = EvalProtocol{}.blowup;   // ||[q, qdot]||_inf above this fails a test at once
+  std::string test_error = "positions";  // e over positions (paper) or "state" (before 2026-12-16)
+  int reeval_sets = 3;            // fresh sets of initial states for the final policy
+};
+
+}  // namespace nlinkrl

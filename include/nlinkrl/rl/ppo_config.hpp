@@ -1,0 +1,27 @@
+// PPO's hyperparameters ([ppo] in a config file), with their defaults: the paper's Table 2
+// where it gives one, otherwise Stable-Baselines3's.
+#pragma once
+
+#include <string>
+
+namespace nlinkrl {
+
+struct PpoConfig {
+  double learning_rate = 5e-4;  // constant
+  int n_steps = 0;              // rollout length per copy; 0 = max episode length (paper)
+  int batch_size = 64;          // minibatch
+  int n_epochs = 10;
+  double gamma = 0.99;          // discount
+  double gae_lambda = 0.95;     // GAE lambda
+  double clip_range = 0.2;      // epsilon of the clipped surrogate
+  double ent_coef = 0.0;
+  double vf_coef = 0.5;
+  double max_grad_norm = 0.5;
+  double adam_eps = 1e-5;
+  double log_std_init = 0.0;
+  int hidden = 64;              // two hidden tanh layers of this width, actor and critic
+  bool normalize_advantage = true;
+  std::string backend = "eigen";  // gradients: "eigen" (analytic, fast) or "torch" (autograd)
+};
+
+}  // namespace nlinkrl
