@@ -66,9 +66,16 @@ find_path(MUJOCO_INCLUDE_DIR NAMES mujoco/mujoco.h)
 set(NLINKRL_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter
   -Wno-maybe-uninitialized)  # GCC 12 false positives inside its AVX-512 intrinsics
 
-# Parts without LibTorch (plain Eigen): env, curriculum, config, util.
+# The build is split by what a file includes: the LibTorch headers take a 600 MB precompiled
+# header, whose loading alone costs more than compiling a file that needs only Eigen. So the
+# precompiled <torch/torch.h> is used only by the files that include LibTorch (directly or
+# through io/policy_file.hpp, rl/actor_critic.hpp, rl/actor_export.hpp, io/lqr_policy.hpp):
+# the *_TORCH lists below. A file on the wrong list still builds, only slower.
+
+# Parts without LibTorch: util, env, curriculum, eval, config.
 file(GLOB_RECURSE NLINKRL_CORE_SOURCES CONFIGURE_DEPENDS
-  src/env/*.cpp src/curriculum/*.cpp src/config/*.cpp src/util/*.cpp)
+  src/util/*.cpp src/env/*.cpp src/curriculum/*.cpp src/eval/*.cpp src/config/*.cpp)
+list(REMOVE_ITEM NLINKRL_CORE_SOURCES ${CMAKE_SOURCE_DIR}/src/util/threads.cpp)
 add_library(nlinkrl_core STATIC ${NLINKRL_CORE_SOURCES})
 # The layers' tanh loop vectorises only if its select may evaluate both sides; that changes no
 # value (it is not -ffast-math: no reassociation, no contraction).
@@ -78,16 +85,33 @@ target_compile_options(nlinkrl_core PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl_core PUBLIC Eigen3::Eigen fmt::fmt tomlplusplus::tomlplusplus
   nlohmann_json::nlohmann_json)
 
-# Parts on LibTorch: rl, eval, io. A precompiled <torch/torch.h> keeps rebuilds tolerable.
-file(GLOB_RECURSE NLINKRL_TORCH_SOURCES CONFIGURE_DEPENDS
-  src/rl/*.cpp src/train/*.cpp src/eval/*.cpp src/io/*.cpp src/sweep/*.cpp)
-add_library(nlinkrl_torch STATIC ${NLINKRL_TORCH_SOURCES})
+# Parts on LibTorch: io (policy files, checkpoints), rl, train, and the thread setting.
+file(GLOB_RECURSE NLINKRL_TORCH_SOURCES CONFIGURE_DEPENDS src/io/*.cpp src/rl/*.cpp src/train/*.cpp)
+add_library(nlinkrl_torch STATIC ${NLINKRL_TORCH_SOURCES} src/util/threads.cpp)
 target_include_directories(nlinkrl_torch PUBLIC include)
 target_compile_options(nlinkrl_torch PRIVATE ${NLINKRL_WARNINGS})
 # Policy metadata records the version: the one of project(VERSION), written nowhere else.
 set_source_files_properties(src/train/trainer.cpp PROPERTIES COMPILE_DEFINITIONS "NLINKRL_VERSION=\"${PROJECT_VERSION}\"")
 target_link_libraries(nlinkrl_torch PUBLIC nlinkrl_core ${TORCH_LIBRARIES})
 target_precompile_headers(nlinkrl_torch PRIVATE <torch/torch.h> <torch/script.h>)
+set_source_files_properties(src/rl/rollout_buffer.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+
+# The sweep runs trainings (train()) but includes no LibTorch header.
+file(GLOB_RECURSE NLINKRL_SWEEP_SOURCES CONFIGURE_DEPENDS src/sweep/*.cpp)
+add_library(nlinkrl_sweep STATIC ${NLINKRL_SWEEP_SOURCES})
+target_compile_options(nlinkrl_sweep PRIVATE ${NLINKRL_WARNINGS})
+target_link_libraries(nlinkrl_sweep PUBLIC nlinkrl_torch)
+
+# Marks every file of `sources` that is not in `torch_files` (names relative to `dir`) as
+# built without the precompiled LibTorch header.
+function(nlinkrl_skip_pch dir sources torch_files)
+  foreach(src IN LISTS sources)
+    get_filename_component(name ${src} NAME_WE)
+    if(NOT name IN_LIST torch_files)
+      set_source_files_properties(${src} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+    endif()
+  endforeach()
+endfunction()
 
 # `nlinkrl --version`: the version, the git commit (re-read at every build), build type and ISA.
 if(NLINKRL_NATIVE)
@@ -103,6 +127,8 @@ add_custom_target(nlinkrl_git_commit
   BYPRODUCTS ${CMAKE_BINARY_DIR}/git_commit.cpp)
 
 file(GLOB_RECURSE NLINKRL_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
+set(NLINKRL_CLI_TORCH animate bench_ppo eval lqr test_error_option zone)
+nlinkrl_skip_pch(src/cli "${NLINKRL_CLI_SOURCES}" "${NLINKRL_CLI_TORCH}")
 add_executable(nlinkrl ${NLINKRL_CLI_SOURCES} ${CMAKE_BINARY_DIR}/git_commit.cpp)
 add_dependencies(nlinkrl nlinkrl_git_commit)
 set_source_files_properties(src/cli/main.cpp PROPERTIES COMPILE_DEFINITIONS
@@ -111,7 +137,7 @@ set_source_files_properties(${CMAKE_BINARY_DIR}/git_commit.cpp PROPERTIES SKIP_P
 # The drawing scripts of a build that is not installed: the source tree configured here.
 set_source_files_properties(src/cli/tool_script.cpp PROPERTIES COMPILE_DEFINITIONS "NLINKRL_TOOLS_DIR=\"${CMAKE_SOURCE_DIR}/tools\"")
 target_compile_options(nlinkrl PRIVATE ${NLINKRL_WARNINGS})
-target_link_libraries(nlinkrl PRIVATE nlinkrl_torch CLI11::CLI11 benchmark::benchmark)
+target_link_libraries(nlinkrl PRIVATE nlinkrl_sweep CLI11::CLI11 benchmark::benchmark)
 target_precompile_headers(nlinkrl REUSE_FROM nlinkrl_torch)
 if(MUJOCO_LIBRARY AND MUJOCO_INCLUDE_DIR)
   target_link_libraries(nlinkrl PRIVATE ${MUJOCO_LIBRARY})
@@ -122,9 +148,11 @@ endif()
 enable_testing()
 # Not recursive: tests/fuzz/ holds libFuzzer targets with their own main (tools/fuzz.sh).
 file(GLOB NLINKRL_TEST_SOURCES CONFIGURE_DEPENDS tests/*.cpp)
+set(NLINKRL_TEST_TORCH test_cli test_fast_forward test_io test_lqr test_reliability test_rl test_train test_zone)
+nlinkrl_skip_pch(tests "${NLINKRL_TEST_SOURCES}" "${NLINKRL_TEST_TORCH}")
 add_executable(nlinkrl_tests ${NLINKRL_TEST_SOURCES})
 target_compile_options(nlinkrl_tests PRIVATE ${NLINKRL_WARNINGS})
-target_link_libraries(nlinkrl_tests PRIVATE nlinkrl_torch Catch2::Catch2)
+target_link_libraries(nlinkrl_tests PRIVATE nlinkrl_sweep Catch2::Catch2)
 # src/ for the headers private to a part that its tests check (e.g. rl/ppo_loss.hpp).
 target_include_directories(nlinkrl_tests PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_precompile_headers(nlinkrl_tests REUSE_FROM nlinkrl_torch)

@@ -91,9 +91,8 @@ Run simulate_run(const PendulumModel& model, const Eigen::RowVectorXd& s0, int s
 
 
 
-int run_animate(const AnimateFlags& f, const CLI::App& app) {
-  use_threads(1);
-  // Everything a user can get wrong is checked before any simulation or drawing.
+// The flags that need no policy or model; returns the number of frames.
+long check_flags(const AnimateFlags& f, const CLI::App& app) {
   const std::string ext = fs::path(f.out).extension().string();
   if (ext != ".gif" && ext != ".mp4")
     throw UserError(fmt::format("--out: '{}' must end in .gif or .mp4", f.out));
@@ -116,31 +115,11 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
     throw UserError("--links applies only without a policy (the policy's system is used)");
   if (!std::isfinite(f.force)) throw UserError(fmt::format("--force must be finite, got {:g}", f.force));
 
-  std::optional<LoadedPolicy> loaded, other;
-  ModelOptions mo = f.model;
-  TaskParams task;
-  if (!f.policy.empty()) {
-    loaded = load_policy(f.policy);
-    mo = model_options_with_flags(model_options_from_meta(loaded->meta), f.model, app);
-    task = task_from_meta(loaded->meta);
-  } else {
-    reject_ignored_model_flags(mo, app);
-    task = PendulumModel(mo).task();  // validates the flags first; the task's defaults for N links
-  }
-  const PendulumModel model(mo, task);
-  const int d = model.state_dim();
-  if (!f.compare.empty()) {
-    other = load_policy(f.compare);
-    try {
-      require_links(*other, model.links());
-    } catch (const UserError& e) {
-      throw UserError(fmt::format("--compare: {}", e.what()));
-    }
-  }
-  const double steps_exact = f.seconds / model.dt();
-  const int steps = static_cast<int>(std::ceil(steps_exact - 1e-9));
-  if (steps < 4) throw UserError(fmt::format("--seconds {:g} is under 4 steps of {:g} s", f.seconds, model.dt()));
+  return frames;
+}
 
+// The forces of a motion without a policy: --force-csv (at least `steps`), else --force held.
+std::vector<double> given_forces(const AnimateFlags& f, int steps) {
   std::vector<double> given;
   if (!f.force_csv.empty()) {
     given = read_number_lines(f.force_csv, "--force-csv");
@@ -153,7 +132,12 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
     given.assign(1, f.force);
   }
 
-  // The initial state: --state, else test 1 of `eval --seed S` (the same seeded batch).
+  return given;
+}
+
+// The initial state: --state, else test 1 of `eval --seed S` (the same seeded batch).
+Eigen::RowVectorXd initial_state(const AnimateFlags& f, const PendulumModel& model) {
+  const int d = model.state_dim();
   Eigen::RowVectorXd s0(d);
   if (!f.state.empty()) {
     const auto v = parse_double_list(f.state, "--state");
@@ -169,6 +153,78 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
     tests.reset_all();
     s0 = tests.states().row(0);
   }
+  return s0;
+}
+
+// What the script draws: the geometry, the limits, and per run its verdict and its CSV,
+// written to TMP.<i>.csv (each name added to `temps`).
+nlohmann::json drawing_spec(const AnimateFlags& f, const PendulumModel& model, const EvalProtocol& protocol,
+                            long frames, int steps, const std::vector<Run>& runs, const std::string& tmp,
+                            std::vector<std::string>& temps) {
+  const TaskParams& task = model.task();
+  nlohmann::json spec = {
+      {"system", model.describe()},
+      {"links", model.links()},
+      {"lengths", nlohmann::json::array()},
+      {"dt", model.dt()},
+      {"force_max", task.force_max},
+      {"chi_x", task.chi_x},
+      {"chi_phi", task.chi_phi},
+      {"max_test_error", task.max_test_error},
+      {"test_error", test_error_name(protocol.test_error)},
+      {"seconds", f.seconds},
+      {"fps", f.fps},
+      {"frames", frames},
+      {"layout", f.layout},
+      {"title", f.title},
+      {"runs", nlohmann::json::array()},
+  };
+  for (const auto& l : model.link_params()) spec["lengths"].push_back(l.length);
+  for (size_t i = 0; i < runs.size(); ++i) {
+    const Run& r = runs[i];
+    const std::string csv_path = tmp + fmt::format(".{}.csv", i);
+    write_file_atomic(csv_path, trajectory_csv(model, r));
+    temps.push_back(csv_path);
+    const bool pass = !r.record.failed && r.record.steps >= steps;
+    spec["runs"].push_back({{"label", r.label},
+                            {"csv", csv_path},
+                            {"error", std::isfinite(r.record.error) ? nlohmann::json(r.record.error) : nlohmann::json(nullptr)},
+                            {"blew_up", r.record.blew_up},
+                            {"pass", pass}});
+  }
+  return spec;
+}
+
+int run_animate(const AnimateFlags& f, const CLI::App& app) {
+  use_threads(1);
+  const long frames = check_flags(f, app);
+
+  std::optional<LoadedPolicy> loaded, other;
+  ModelOptions mo = f.model;
+  TaskParams task;
+  if (!f.policy.empty()) {
+    loaded = load_policy(f.policy);
+    mo = model_options_with_flags(model_options_from_meta(loaded->meta), f.model, app);
+    task = task_from_meta(loaded->meta);
+  } else {
+    reject_ignored_model_flags(mo, app);
+    task = PendulumModel(mo).task();  // validates the flags first; the task's defaults for N links
+  }
+  const PendulumModel model(mo, task);
+  if (!f.compare.empty()) {
+    other = load_policy(f.compare);
+    try {
+      require_links(*other, model.links());
+    } catch (const UserError& e) {
+      throw UserError(fmt::format("--compare: {}", e.what()));
+    }
+  }
+  const double steps_exact = f.seconds / model.dt();
+  const int steps = static_cast<int>(std::ceil(steps_exact - 1e-9));
+  if (steps < 4) throw UserError(fmt::format("--seconds {:g} is under 4 steps of {:g} s", f.seconds, model.dt()));
+
+  const std::vector<double> given = given_forces(f, steps);
+  const Eigen::RowVectorXd s0 = initial_state(f, model);
 
   const std::string script = find_tool_script(f.script, "NLINKRL_ANIMATE_SCRIPT", "animate.py");
   if (script.empty()) throw UserError("tools/animate.py not found (give --script or NLINKRL_ANIMATE_SCRIPT)");
@@ -198,42 +254,13 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
     files.push_back(f.compare);
   }
 
-  // What the script draws: the geometry, the limits, and per run its CSV and verdict.
-  const auto pid = std::to_string(::getpid());
-  const fs::path tmp = out_dir / fmt::format(".{}.animate-{}", fs::path(f.out).filename().string(), pid);
-  nlohmann::json spec = {
-      {"system", model.describe()},
-      {"links", model.links()},
-      {"lengths", nlohmann::json::array()},
-      {"dt", model.dt()},
-      {"force_max", task.force_max},
-      {"chi_x", task.chi_x},
-      {"chi_phi", task.chi_phi},
-      {"max_test_error", task.max_test_error},
-      {"test_error", test_error_name(protocol.test_error)},
-      {"seconds", f.seconds},
-      {"fps", f.fps},
-      {"frames", frames},
-      {"layout", f.layout},
-      {"title", f.title},
-      {"runs", nlohmann::json::array()},
-  };
-  for (const auto& l : model.link_params()) spec["lengths"].push_back(l.length);
+  // The script's inputs beside the output, under a temporary name (removed when it is done).
+  const std::string tmp =
+      (out_dir / fmt::format(".{}.animate-{}", fs::path(f.out).filename().string(), ::getpid())).string();
   std::vector<std::string> temps;
-  for (size_t i = 0; i < runs.size(); ++i) {
-    const Run& r = runs[i];
-    const std::string csv_path = tmp.string() + fmt::format(".{}.csv", i);
-    write_file_atomic(csv_path, trajectory_csv(model, r));
-    temps.push_back(csv_path);
-    const bool pass = !r.record.failed && r.record.steps >= steps;
-    spec["runs"].push_back({{"label", r.label},
-                            {"csv", csv_path},
-                            {"error", std::isfinite(r.record.error) ? nlohmann::json(r.record.error) : nlohmann::json(nullptr)},
-                            {"blew_up", r.record.blew_up},
-                            {"pass", pass}});
-  }
+  const nlohmann::json spec = drawing_spec(f, model, protocol, frames, steps, runs, tmp, temps);
   if (!f.trajectory.empty()) write_file_atomic(f.trajectory, trajectory_csv(model, runs[0]));
-  const std::string json_path = tmp.string() + ".json";
+  const std::string json_path = tmp + ".json";
   write_file_atomic(json_path, spec.dump(2) + "\n");
   temps.push_back(json_path);
 

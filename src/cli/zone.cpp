@@ -120,21 +120,18 @@ std::string overlay_for(const std::string& given, const std::string& an, const s
 
 
 
-int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
-  use_threads(1);
-  LoadedPolicy loaded = load_policy(f.policy);
-  const ModelOptions mo = model_options_with_flags(model_options_from_meta(loaded.meta), f.model, app);
-  TaskParams task = task_from_meta(loaded.meta);
-  if (app.count("--x-init")) task.x_init = f.x_init;
-  const PendulumModel model(mo, task);
+void check_sizes(const ZoneFlags& f) {
   if (f.threads < 1 || f.threads > 64) throw UserError(fmt::format("--threads must be in 1..64, got {}", f.threads));
   if (f.tests_per_cell < 1 || f.tests_per_cell > kMaxTestsPerCell)
     throw UserError(fmt::format("--tests-per-cell must be in 1..{}, got {}", kMaxTestsPerCell, f.tests_per_cell));
   if (f.n_eval < 1 || f.n_eval > 10000000)
     throw UserError(fmt::format("--n-eval must be in 1..10000000 steps, got {}", f.n_eval));
   if (f.batch < 1 || f.batch > 1000000) throw UserError(fmt::format("--batch must be in 1..1000000, got {}", f.batch));
+}
 
-  // The maps to draw.
+// The maps to draw: --axes, else the paper's for this system; every --range names an axis.
+std::vector<std::pair<std::string, std::string>> zone_maps(const ZoneFlags& f, const PendulumModel& model,
+                                                           const std::map<std::string, Range>& ranges) {
   std::vector<std::pair<std::string, std::string>> maps;
   if (!f.axes.empty()) {
     const auto a = split(f.axes, ',');
@@ -143,103 +140,125 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
   } else {
     maps = default_zone_axes(model.links());
   }
-  const auto ranges = parse_ranges(f.ranges, model);
   for (const auto& [name, r] : ranges) {
     bool used = false;
     for (const auto& m : maps) used = used || m.first == name || m.second == name;
     if (!used) throw UserError(fmt::format("--range: '{}' is not an axis of the zone", name));
   }
-  int nx = 0, ny = 0;
-  parse_grid(f.grid, nx, ny);
+  return maps;
+}
 
-  // One controller per thread (own scratch; own copy of the module on the TorchScript path).
-  const ForwardPath want = f.torchscript ? ForwardPath::kTorchScript : ForwardPath::kFast;
+ZoneSpec zone_spec(const ZoneFlags& f, const PendulumModel& model, const std::pair<std::string, std::string>& map,
+                   const std::map<std::string, Range>& ranges, int nx, int ny) {
+  ZoneSpec spec;
+  const std::string names[2] = {map.first, map.second};
+  const int cells[2] = {nx, ny};
+  for (int i = 0; i < 2; ++i) {
+    ZoneAxis& a = spec.axis[i];
+    a.name = names[i];
+    a.index = state_index(model, a.name);
+    const auto it = ranges.find(a.name);
+    const double h = default_zone_half_range(model, a.name);
+    a.lo = it != ranges.end() ? it->second.lo : -h;
+    a.hi = it != ranges.end() ? it->second.hi : h;
+    a.cells = cells[i];
+  }
+  spec.tests_per_cell = f.tests_per_cell;
+  spec.seed = f.seed;
+  spec.protocol = EvalProtocol::from_task(model.task());
+  spec.protocol.n_eval = f.n_eval;
+  spec.batch = f.batch;
+  validate_zone(model, spec);
+  return spec;
+}
+
+// zone.png from zone.csv + zone.json; false (with one line on stderr) when it cannot be drawn.
+bool plot_zone(const std::string& script, const fs::path& dir, const std::string& overlay) {
+  if (script.empty()) {
+    fmt::print(stderr, "nlinkrl: error: no zone.png: tools/plot_zone.py not found (zone.csv and zone.json are written)\n");
+    return false;
+  }
+  std::vector<std::string> args{(dir / "zone.csv").string(), "--json", (dir / "zone.json").string(), "--out",
+                                (dir / "zone.png").string()};
+  if (!overlay.empty()) args.insert(args.end(), {"--overlay", overlay});
+  const ScriptResult plot = run_python_script(script, args);
+  std::fwrite(plot.output.data(), 1, plot.output.size(), stdout);
+  if (plot.exit_code == 0) return true;
+  fmt::print(stderr, "nlinkrl: error: no zone.png: {} (zone.csv and zone.json are written)\n", plot.error_line(script));
+  return false;
+}
+
+// One controller per thread (own scratch; own copy of the module on the TorchScript path).
+struct ZoneControllers {
   std::vector<std::unique_ptr<Controller>> owned;
-  std::vector<Controller*> controllers;
+  std::vector<Controller*> raw;
   std::string forward_path;
+};
+ZoneControllers zone_controllers(const LoadedPolicy& loaded, const ZoneFlags& f) {
+  ZoneControllers c;
+  const ForwardPath want = f.torchscript ? ForwardPath::kTorchScript : ForwardPath::kFast;
   for (int t = 0; t < f.threads; ++t) {
     PolicyController pc = make_policy_controller(loaded, want, t > 0);
-    if (t == 0) forward_path = pc.description;
-    owned.push_back(std::move(pc.controller));
-    controllers.push_back(owned.back().get());
+    if (t == 0) c.forward_path = pc.description;
+    c.owned.push_back(std::move(pc.controller));
+    c.raw.push_back(c.owned.back().get());
   }
+  return c;
+}
+
+int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
+  use_threads(1);
+  LoadedPolicy loaded = load_policy(f.policy);
+  const ModelOptions mo = model_options_with_flags(model_options_from_meta(loaded.meta), f.model, app);
+  TaskParams task = task_from_meta(loaded.meta);
+  if (app.count("--x-init")) task.x_init = f.x_init;
+  const PendulumModel model(mo, task);
+  check_sizes(f);
+  const auto ranges = parse_ranges(f.ranges, model);
+  const auto maps = zone_maps(f, model, ranges);
+  int nx = 0, ny = 0;
+  parse_grid(f.grid, nx, ny);
+  const ZoneControllers controllers = zone_controllers(loaded, f);
   const std::string script = f.no_plot ? "" : find_tool_script(f.plot_script, "NLINKRL_PLOT_ZONE", "plot_zone.py");
 
-  // Every map's spec and directory first: bad input fails before any note or work.
+  // Every map's spec, directory and overlay first: bad input fails before any note or work.
+  const TestError criterion = policy_test_error(loaded.meta, f.test_error, app);
   std::vector<std::pair<ZoneSpec, fs::path>> zones;
-  for (const auto& [an, bn] : maps) {
-    ZoneSpec spec;
-    const std::string names[2] = {an, bn};
-    const int cells[2] = {nx, ny};
-    for (int i = 0; i < 2; ++i) {
-      ZoneAxis& a = spec.axis[i];
-      a.name = names[i];
-      a.index = state_index(model, a.name);
-      const auto it = ranges.find(a.name);
-      const double h = default_zone_half_range(model, a.name);
-      a.lo = it != ranges.end() ? it->second.lo : -h;
-      a.hi = it != ranges.end() ? it->second.hi : h;
-      a.cells = cells[i];
-    }
-    spec.tests_per_cell = f.tests_per_cell;
-    spec.seed = f.seed;
-    spec.protocol = EvalProtocol::from_task(task);
-    spec.protocol.n_eval = f.n_eval;
-    spec.batch = f.batch;
-    validate_zone(model, spec);
-    const fs::path dir = maps.size() == 1 ? fs::path(f.out) : fs::path(f.out) / (an + "_" + bn);
+  for (const auto& map : maps) {
+    ZoneSpec spec = zone_spec(f, model, map, ranges, nx, ny);
+    spec.protocol.test_error = criterion;
+    const fs::path dir = maps.size() == 1 ? fs::path(f.out) : fs::path(f.out) / (map.first + "_" + map.second);
     std::error_code ec;
     fs::create_directories(dir, ec);
     if (ec) throw UserError(fmt::format("--out: cannot create directory '{}'", dir.string()));
     zones.emplace_back(spec, dir);
   }
-  const TestError criterion = policy_test_error(loaded.meta, f.test_error, app);
+  for (auto& [spec, dir] : zones) overlay_for(f.overlay, spec.axis[0].name, spec.axis[1].name);
 
-  for (auto& [spec, dir] : zones) overlay_for(f.overlay, spec.axis[0].name, spec.axis[1].name);  // before any work
   bool plot_failed = false;  // every map is still computed and written
   for (auto& [spec, dir] : zones) {
-    spec.protocol.test_error = criterion;
     const std::string& an = spec.axis[0].name;
     const std::string& bn = spec.axis[1].name;
-
     fmt::print("zone {} x {} of {} ({}): {}x{} cells, {} tests each, test_error = {}, {} thread(s)\n", an, bn,
-               f.policy, model.describe(), nx, ny, spec.tests_per_cell, test_error_name(criterion), controllers.size());
-    fmt::print("  {}\n", forward_path);
+               f.policy, model.describe(), nx, ny, spec.tests_per_cell, test_error_name(criterion),
+               controllers.raw.size());
+    fmt::print("  {}\n", controllers.forward_path);
     std::fflush(stdout);
-    const std::string overlay = overlay_for(f.overlay, an, bn);
-    const ZoneResult r = run_zone(model, spec, controllers);
-    const double area = zone_area(spec, r);
+    const ZoneResult r = run_zone(model, spec, controllers.raw);
     write_file_atomic((dir / "zone.csv").string(), zone_csv(spec, r));
     ZoneSource source;
     source.policy = f.policy;
     source.kind = loaded.meta.value("kind", "");
     source.title = fmt::format("{} {} policy: {}", model.describe(), loaded.meta.value("kind", "?"),
                                fs::path(f.policy).filename().string());
-    source.forward = forward_path;
-    source.overlay = overlay;
-    source.threads = controllers.size();
-    const nlohmann::json j = zone_json(model, spec, r, source);
-    write_file_atomic((dir / "zone.json").string(), j.dump(2) + "\n");
+    source.forward = controllers.forward_path;
+    source.overlay = overlay_for(f.overlay, an, bn);
+    source.threads = controllers.raw.size();
+    write_file_atomic((dir / "zone.json").string(), zone_json(model, spec, r, source).dump(2) + "\n");
     fmt::print("  {}: area(fraction >= {:g}) = {:.4g} {}*{} ({} cells), {:.1f} s, {:.3g} test-steps/s\n",
-               dir.string(), kZoneThreshold, area, state_unit(an), state_unit(bn), zone_cells(r), r.wall_seconds,
-               r.test_steps / std::max(r.wall_seconds, 1e-9));
-
-    if (f.no_plot) continue;
-    if (script.empty()) {
-      fmt::print(stderr, "nlinkrl: error: no zone.png: tools/plot_zone.py not found (zone.csv and zone.json are written)\n");
-      plot_failed = true;
-      continue;
-    }
-    std::vector<std::string> args{(dir / "zone.csv").string(), "--json", (dir / "zone.json").string(), "--out",
-                                  (dir / "zone.png").string()};
-    if (!overlay.empty()) args.insert(args.end(), {"--overlay", overlay});
-    const ScriptResult plot = run_python_script(script, args);
-    std::fwrite(plot.output.data(), 1, plot.output.size(), stdout);
-    if (plot.exit_code != 0) {
-      fmt::print(stderr, "nlinkrl: error: no zone.png: {} (zone.csv and zone.json are written)\n",
-                 plot.error_line(script));
-      plot_failed = true;
-    }
+               dir.string(), kZoneThreshold, zone_area(spec, r), state_unit(an), state_unit(bn), zone_cells(r),
+               r.wall_seconds, r.test_steps / std::max(r.wall_seconds, 1e-9));
+    if (!f.no_plot && !plot_zone(script, dir, source.overlay)) plot_failed = true;
   }
   return plot_failed ? 2 : 0;
 }

@@ -20,9 +20,8 @@ target_link_libraries(fuzz_force_csv PRIVATE nlinkrl_core)
 foreach(target policy_meta resume_state)
   target_link_libraries(fuzz_${target} PRIVATE nlinkrl_fuzz_readers)
 endforeach()
-# SweepSpec::cell checks each curriculum with make_curriculum (curriculum/), no LibTorch needed,
-# but sweep_spec.cpp is compiled into nlinkrl_torch with the sweep runner.
-target_link_libraries(fuzz_sweep_spec PRIVATE nlinkrl_torch)
+# sweep_spec.cpp is in nlinkrl_sweep, with the runner that calls train().
+target_link_libraries(fuzz_sweep_spec PRIVATE nlinkrl_sweep)
 foreach(target policy_meta resume_state)
   target_precompile_headers(fuzz_${target} REUSE_FROM nlinkrl_fuzz_readers)
 endforeach()
