@@ -167,6 +167,14 @@ endif()
 include(Catch)
 catch_discover_tests(nlinkrl_tests)
 
+# No include runs back up the layer order util <- env <- ... <- cli (docs/architecture.md).
+add_test(NAME layers COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/check_layers.py)
+# ... and the check sees one: a fixture whose env/ file includes rl/.
+add_test(NAME layers_catches_back_edge COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/check_layers.py
+         --root ${CMAKE_SOURCE_DIR}/tests/fixtures/back_edge)
+set_tests_properties(layers_catches_back_edge PROPERTIES
+  PASS_REGULAR_EXPRESSION "back_edge.cpp:3: env includes rl")
+
 # Python interop: Debian's python3-torch loads a policy file and reproduces its forces.
 set(NLINKRL_INTEROP_POLICY "${CMAKE_SOURCE_DIR}/models/ppo_1link.pt")
 add_test(NAME python_torchscript_interop

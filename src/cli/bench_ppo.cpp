@@ -163,7 +163,7 @@ void bench_curriculum_update(benchmark::State& st, int links) {
   long t = 0;
   for (auto _ : st) {
     cl.apply(t, envs, sd);
-    benchmark::DoNotOptimize(envs);
+    benchmark::ClobberMemory();  // the coefficients written into the batch count as used
     if (++t == end) t = 0;
   }
   st.counters["ns_per_update"] = benchmark::Counter(static_cast<double>(st.iterations()) * 1e-9,

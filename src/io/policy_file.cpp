@@ -203,7 +203,7 @@ LoadedPolicy load_policy(const std::string& path) {
 }
 
 void require_links(const LoadedPolicy& policy, int links) {
-  const int have = policy.meta.value("links", 0);
+  const int have = model_options_from_meta(policy.meta).links;  // type- and range-checked
   if (have != links)
     throw UserError(fmt::format("the policy controls a {}-link pendulum, not a {}-link one", have, links));
 }

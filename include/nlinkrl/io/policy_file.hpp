@@ -47,7 +47,7 @@ LoadedPolicy load_policy(const std::string& path);
 // a JSON object, nlinkrl's format and a readable version, a valid model, task and test_error.
 nlohmann::json parse_policy_meta(const std::string& text, const std::string& path);
 
-// UserError unless the policy controls an N-link system (meta and the network's input width).
+// UserError unless the policy's metadata (its model.links, type- and range-checked) is for N links.
 void require_links(const LoadedPolicy& policy, int links);
 
 // A loaded policy as a Controller (the profiling executor is switched off: small graphs).

@@ -3,6 +3,7 @@
 // generalised advantage estimation (GAE). Plain arrays, step-major: index t * K + k.
 #pragma once
 
+#include <cstddef>
 #include <vector>
 
 namespace nlinkrl {
