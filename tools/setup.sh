@@ -12,6 +12,7 @@ PACKAGES=(
   python3-pil                            # `nlinkrl animate`: GIFs (matplotlib draws, Pillow writes)
   ffmpeg                                 # `nlinkrl animate`: MP4s (libx264), and ffprobe for its test
   python3-dev pybind11-dev               # the `nlinkrl` Python module (build/python)
+  python3-optuna                         # tools/tune.py: Optuna studies over `nlinkrl train`
   slurm-wlm munge                        # the real single-node Slurm test of sweeps (tools/slurm)
   clang libclang-rt-14-dev               # tools/fuzz.sh: clang++ and libclang_rt.fuzzer/asan/ubsan
 )
