@@ -181,6 +181,12 @@ add_test(NAME python_reference_env
 # The paired comparison table behind docs/curriculum.md's held-out results, on hand-made arms.
 add_test(NAME python_arms_table COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/plots/test_arms.py)
 
+# tools/tune.py on a tiny 1-link Optuna study: two processes on one journal at once, re-runs,
+# SIGTERM and SIGKILL mid-trial, the best fragment (python3-optuna; skipped without it).
+add_test(NAME python_tune
+  COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/python/test_tune.py --nlinkrl $<TARGET_FILE:nlinkrl>)
+set_tests_properties(python_tune PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+
 # A real single-node Slurm (slurm-wlm + munge from tools/setup.sh) runs a 2-task array sweep.
 add_test(NAME slurm_array_sweep
   COMMAND ${CMAKE_SOURCE_DIR}/tools/slurm/test_local.sh $<TARGET_FILE:nlinkrl>)
