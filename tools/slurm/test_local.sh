@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # End-to-end check of tools/slurm/sweep.sbatch on a real, single-node Slurm: munged, slurmctld
 # and slurmd on localhost, configured in a temporary directory (nothing in /etc is touched).
-# Submits a 2-task array of a tiny sweep, waits, merges, and checks every cell is there once.
+# Submits a 2-task array of a tiny sweep, waits, merges, and checks every cell is there once;
+# then a 2-task array of tools/slurm/tune.sbatch on one Optuna journal (one trial per task).
 #   tools/slurm/test_local.sh [path/to/nlinkrl]      exit 0 pass, 1 fail, 77 skipped (not root)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
@@ -14,6 +15,7 @@ fi
 for b in munged mungekey slurmctld slurmd sbatch sinfo squeue; do
   command -v "$b" >/dev/null || { echo "slurm test: '$b' missing: run tools/setup.sh (slurm-wlm, munge)" >&2; exit 1; }
 done
+/usr/bin/python3 -c "import optuna" 2>/dev/null || { echo "slurm test: python3-optuna missing: run tools/setup.sh" >&2; exit 1; }
 
 tmp="$(mktemp -d /tmp/nlinkrl-slurm.XXXXXX)"
 host="$(hostname -s)"
@@ -108,4 +110,24 @@ total="$(tail -n +2 "$tmp/out/merged/results.csv" | wc -l)"
 for i in 1 2; do
   [ "$(tail -n +2 "$tmp/out/shard-$i/results.csv" | wc -l)" = 3 ] || fail "shard $i does not hold 3 rows"
 done
-echo "slurm test: passed (2-task array, 6 cells, each exactly once after merge)"
+echo "slurm test: sweep passed (2-task array, 6 cells, each exactly once after merge)"
+
+# Two array tasks join one study through its journal; each adds one 1-link trial (one rollout).
+cat > "$tmp/space.toml" <<SPACE
+[space.ppo]
+learning_rate = { float = [3e-4, 3e-3], log = true }
+[fixed.eval]
+reeval_sets = 1
+SPACE
+NLINKRL_TUNE="$root/tools/tune.py" sbatch --wait --array=1-2 --cpus-per-task=1 --output="$tmp/tune-%A_%a.out" \
+  "$root/tools/slurm/tune.sbatch" "$tmp/tune" --links 1 --seeds 0 --trials 1 --max-steps 1280 \
+  --space "$tmp/space.toml" > "$tmp/sbatch-tune.txt" \
+  || { cat "$tmp"/tune-*.out 2>/dev/null; fail "the tune array job failed"; }
+echo "slurm test: $(cat "$tmp/sbatch-tune.txt"), tune tasks finished"
+/usr/bin/python3 "$root/tools/tune.py" trials "$tmp/tune" > "$tmp/trials.csv" || fail "tune.py trials failed"
+states="$(tail -n +2 "$tmp/trials.csv" | cut -d, -f1,2 | sort | tr '\n' ' ')"
+[ "$states" = "0,COMPLETE 1,COMPLETE " ] || { cat "$tmp"/tune-*.out; fail "expected trials 0 and 1 complete, got '$states'"; }
+for i in 1 2; do
+  grep -q "^trial [01]: score" "$tmp"/tune-*_$i.out || fail "tune task $i did not report its trial"
+done
+echo "slurm test: passed (sweep: 2 tasks, 6 cells once each; tune: 2 tasks, one study, trials 0 and 1)"
