@@ -222,10 +222,12 @@ def check_binary(path):
     return str(p.resolve())
 
 
-def dry_check(nlinkrl, links, space, fixed, jobs):
+def dry_check(nlinkrl, links, space, fixed):
     """Lets nlinkrl itself judge the space before any training: configs with every key at its
     low and high end (and every categorical choice) are loaded with --max-steps -1, which
-    nlinkrl refuses only after the file's keys and ranges passed (no run directory is made)."""
+    nlinkrl refuses only after the file's keys and ranges passed (no run directory is made).
+    This leans on the budget check coming last: were nlinkrl ever to refuse -1 while parsing
+    its flags, every space would be refused here, and the ctest python_tune says so."""
     n = max([2] + [len(d.choices) for d in space.values() if hasattr(d, "choices")])
     configs = []
     for i in range(n):
@@ -236,7 +238,7 @@ def dry_check(nlinkrl, links, space, fixed, jobs):
             else:
                 values[name] = d.low if i % 2 == 0 else d.high
         configs.append(values)
-    what = [f"the ranges' {'low' if i % 2 == 0 else 'high'} ends and choice {i + 1} of each list" for i in range(n)]
+    what = [f"the ranges' {'low' if i % 2 == 0 else 'high'} ends and choice {i + 1} (cycling) of each list" for i in range(n)]
     with tempfile.TemporaryDirectory(prefix="nlinkrl-tune-check.") as tmp:
         def one(i):
             cfg = Path(tmp) / f"check{i}.toml"
@@ -244,7 +246,7 @@ def dry_check(nlinkrl, links, space, fixed, jobs):
             r = subprocess.run([nlinkrl, "train", "--config", str(cfg), "--links", str(links), "--max-steps", "-1",
                                 "--out", str(Path(tmp) / f"run{i}"), "--quiet"], capture_output=True, text=True)
             return r, cfg
-        with concurrent.futures.ThreadPoolExecutor(max(1, min(jobs, n))) as pool:
+        with concurrent.futures.ThreadPoolExecutor(n) as pool:  # brief (loading LibTorch, ~1 s): all at once
             for i, (r, cfg) in enumerate(pool.map(one, range(n))):
                 msg = r.stderr.strip().splitlines()[-1] if r.stderr.strip() else f"exit code {r.returncode}"
                 if r.returncode == 2 and "max_steps (-1)" in msg:
@@ -289,7 +291,10 @@ def read_run(run_dir, seed):
 # ---------------------------------------------------------------- study
 
 def open_study(optuna, journal, name, sampler=None, create=True):
-    storage = optuna.storages.JournalStorage(optuna.storages.JournalFileStorage(str(journal)))
+    try:
+        storage = optuna.storages.JournalStorage(optuna.storages.JournalFileStorage(str(journal)))
+    except OSError as e:
+        raise TuneError(f"cannot open the journal {journal}: {e.strerror}")
     if create:
         return optuna.create_study(study_name=name, storage=storage, sampler=sampler, direction="maximize",
                                    load_if_exists=True)
@@ -374,7 +379,7 @@ def cmd_run(args):
     if args.max_steps is not None and args.max_steps < 1:
         raise TuneError(f"--max-steps must be >= 1, got {args.max_steps}")
     space, fixed = load_space(args.space, optuna, args.max_steps)
-    dry_check(nlinkrl, args.links, space, fixed, args.jobs)  # before anything is written
+    dry_check(nlinkrl, args.links, space, fixed)  # before anything is written
     out = Path(args.out).absolute()  # trials record their run dirs: valid from any working directory
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -526,7 +531,7 @@ def cmd_best(args):
     header = (f"# nlinkrl tune: study '{study.study_name}' ({journal}), best of {len(complete)} complete trials: "
               f"trial {best.number}\n"
               f"# score {best.value:.6f}: {p.get('successes')}/{p.get('seeds')} succeeded, fresh sets "
-              f"{p.get('fresh_passed')}/{p.get('fresh_sets')} passed, median {p.get('median_timesteps')} timesteps\n"
+              f"{p.get('fresh_passed')}/{p.get('fresh_sets')} passed, median {p.get('median_timesteps', 0):g} timesteps\n"
               f"# tuned on {a.get('links')} link(s), seeds {seeds_text(a.get('seeds') or [])}, "
               f"budget {budget if budget is not None else 'the config default'}; the study's fixed values included\n")
     text = config_toml({**(a.get("fixed") or {}), **best.params}, header)
