@@ -204,8 +204,9 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
   TaskParams task;
   if (!f.policy.empty()) {
     loaded = load_policy(f.policy);
-    mo = model_options_with_flags(model_options_from_meta(loaded->meta), f.model, app);
-    task = task_from_meta(loaded->meta);
+    const PolicySystem system = policy_system(loaded->meta, f.model, app);
+    mo = system.model;
+    task = system.task;
   } else {
     reject_ignored_model_flags(mo, app);
     task = PendulumModel(mo).task();  // validates the flags first; the task's defaults for N links

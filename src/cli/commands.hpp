@@ -31,6 +31,13 @@ void add_model_options(CLI::App& app, ModelOptions& options, bool with_links = t
 // A policy's (or config's) model options with the model flags the user gave on top; then
 // reject_ignored_model_flags.
 ModelOptions model_options_with_flags(ModelOptions from_policy, const ModelOptions& flags, const CLI::App& app);
+// The system a policy file was made for (its metadata's model and task), with the model flags
+// on top: what eval, zone and animate run a policy on.
+struct PolicySystem {
+  ModelOptions model;
+  TaskParams task;
+};
+PolicySystem policy_system(const nlohmann::json& meta, const ModelOptions& flags, const CLI::App& app);
 // UserError for a model flag the resolved model would not read (--friction-law or
 // --friction-eps without friction, --rho-inf without generalized-alpha).
 void reject_ignored_model_flags(const ModelOptions& resolved, const CLI::App& app);

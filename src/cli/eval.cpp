@@ -30,8 +30,7 @@ struct EvalFlags {
 int run_eval(const EvalFlags& f, const CLI::App& app) {
   use_threads(1);
   LoadedPolicy loaded = load_policy(f.policy);
-  const ModelOptions mo = model_options_with_flags(model_options_from_meta(loaded.meta), f.model, app);
-  TaskParams task = task_from_meta(loaded.meta);
+  auto [mo, task] = policy_system(loaded.meta, f.model, app);
   if (app.count("--max-test-error")) task.max_test_error = f.max_test_error;
   if (app.count("--x-init")) task.x_init = f.x_init;
   if (app.count("--tests")) task.n_test = f.tests;

@@ -209,8 +209,7 @@ ZoneControllers zone_controllers(const LoadedPolicy& loaded, const ZoneFlags& f)
 int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
   use_threads(1);
   LoadedPolicy loaded = load_policy(f.policy);
-  const ModelOptions mo = model_options_with_flags(model_options_from_meta(loaded.meta), f.model, app);
-  TaskParams task = task_from_meta(loaded.meta);
+  auto [mo, task] = policy_system(loaded.meta, f.model, app);
   if (app.count("--x-init")) task.x_init = f.x_init;
   const PendulumModel model(mo, task);
   check_sizes(f);

@@ -176,6 +176,10 @@ void ChainDynamics::derivative_impl(const double* state, const double* force,
   else run(std::integral_constant<int, 0>{});
 }
 
+// One long function on purpose (~115 lines): the mass-matrix assembly, the generalized forces
+// and the LDL^T solve of one block of lanes are one computation over the same locals, kept in
+// one body so the compiler unrolls and vectorises it whole for N <= 4 (the hot path of every
+// step; `nlinkrl bench env` times it).
 template <int NT, bool kSprings, bool kFriction, int KT>
 __attribute__((always_inline)) inline void ChainDynamics::accelerations(const double* state, const double* force,
                                   const SpringDamperView* springs, double* deriv) {

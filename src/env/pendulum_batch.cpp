@@ -29,6 +29,19 @@ PendulumBatch::PendulumBatch(const PendulumModel& model, int copies, std::uint64
   springs_.damping.assign(static_cast<size_t>(model.links()) + 1, 0.0);
 }
 
+PendulumBatch::PendulumBatch(const PendulumBatch& o) : PendulumBatch(o.model_, o.k_) {
+  state_ = o.state_;
+  springs_ = o.springs_;
+  table_ = o.table_;
+  table_row_ = o.table_row_;
+  has_springs_ = o.has_springs_;
+  reward_ = o.reward_;
+  terminated_ = o.terminated_;
+  truncated_ = o.truncated_;
+  episode_steps_ = o.episode_steps_;
+  rng_ = o.rng_;
+}
+
 namespace {
 
 // True when v is empty or holds `parts` values, each finite and >= 0 (NaN fails both tests).

@@ -1,6 +1,6 @@
 #include "nlinkrl/rl/actor_controller.hpp"
 
-#include <algorithm>
+#include "nlinkrl/rl/action_head.hpp"
 
 namespace nlinkrl {
 
@@ -10,10 +10,8 @@ void ActorController::forces(const Eigen::MatrixXd& states, Eigen::VectorXd& for
   const Eigen::Index b = states.rows();
   forces.resize(b);
   for (Eigen::Index k = 0; k < b; ++k) {
-    if (policy_.discrete())
-      forces[k] = out_(1, k) > out_(0, k) ? force_max_ : -force_max_;
-    else
-      forces[k] = std::clamp(static_cast<double>(out_(0, k)), -1.0, 1.0) * force_max_;
+    forces[k] = policy_.discrete() ? TwoWayHead::force(TwoWayHead::mode(out_(0, k), out_(1, k)), force_max_)
+                                   : GaussianHead::force(out_(0, k), force_max_);
   }
 }
 

@@ -238,12 +238,12 @@ class TrainingRun {
         const int a = head.sample(uniform01(rng_policy_));
         act[k] = static_cast<float>(a);
         log_probs_[k] = head.log_prob(a);
-        forces_[k] = a == 1 ? f_max_ : -f_max_;
+        forces_[k] = TwoWayHead::force(a, f_max_);
       } else {
         const float a = gauss.sample(out_(0, k), standard_normal(rng_policy_));
         act[k] = a;  // the buffer keeps the unclipped sample; only the env sees the clip
         log_probs_[k] = gauss.log_prob(gauss.z(a, out_(0, k)));
-        forces_[k] = std::clamp(static_cast<double>(a), -1.0, 1.0) * f_max_;
+        forces_[k] = GaussianHead::force(a, f_max_);
       }
     }
   }

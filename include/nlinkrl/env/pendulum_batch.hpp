@@ -21,9 +21,10 @@ namespace nlinkrl {
 class PendulumBatch {
  public:
   // The batch keeps its own copy of the model (no reference to outlive), which its dynamics
-  // and integrator refer to: so it is neither copied nor moved (hold it by unique_ptr).
+  // and integrator refer to. A copy gets its own model and scratch and then steps exactly as
+  // the original would (same states, coefficients, counters and RNG).
   PendulumBatch(const PendulumModel& model, int copies, std::uint64_t seed = 0);
-  PendulumBatch(const PendulumBatch&) = delete;
+  PendulumBatch(const PendulumBatch& other);
   PendulumBatch& operator=(const PendulumBatch&) = delete;
 
   const PendulumModel& model() const { return model_; }

@@ -4,6 +4,11 @@
 //   continuous: a ~ N(mean, sigma^2), sigma = exp(log_std) (state-independent), force =
 //               clip(a, -1, 1) f_cart; the buffer keeps the unclipped a.
 //   discrete:   two logits (l0, l1), a = 1 pushes with +f_cart, a = 0 with -f_cart.
+// Acting deterministically (evaluation, ActorController) takes the mean, or the larger logit.
+// The same maths exist twice more, in other languages, each checked against this code: the
+// autograd backend's evaluate_actions (tests/test_rl.cpp compares the gradients) and the
+// TorchScript export (rl/actor_export) with its Eigen fast path (eval/mlp_controller), which
+// io/policy_controller checks against the module on load.
 #pragma once
 
 #include <algorithm>
@@ -30,6 +35,10 @@ struct GaussianHead {
   // d log pi / d mean = z / sigma;  d log pi / d log_std = z^2 - 1;  d entropy / d log_std = 1.
   float dlogp_dmean(float z) const { return z * inv_sigma; }
   static float dlogp_dlog_std(float z) { return z * z - 1.0f; }
+  // The force on the cart for action a (a sample, or the mean): clip(a, -1, 1) f_cart.
+  static double force(float a, double force_max) {
+    return std::clamp(static_cast<double>(a), -1.0, 1.0) * force_max;
+  }
 };
 
 struct TwoWayHead {
@@ -49,6 +58,9 @@ struct TwoWayHead {
     return -p(j) * (static_cast<float>(fixed::log(std::max(p(j), 1e-30f))) + entropy());
   }
   float p(int j) const { return j == 1 ? p1 : 1.0f - p1; }
+  // The deterministic action: the larger logit (a tie gives 0, as torch.argmax does).
+  static int mode(float l0, float l1) { return l1 > l0 ? 1 : 0; }
+  static double force(int a, double force_max) { return a == 1 ? force_max : -force_max; }
 };
 
 }  // namespace nlinkrl

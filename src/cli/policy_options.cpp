@@ -1,3 +1,5 @@
+// What a policy file decides for the commands that run one (eval, zone, animate): its test
+// criterion and its system, each with the flags the user gave on top.
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
@@ -21,6 +23,10 @@ TestError policy_test_error(const nlohmann::json& meta, const std::string& flag,
   fmt::print(stderr, "nlinkrl: note: policy has no recorded test_error; using the paper's 'positions' "
                      "(--test-error state: the criterion before 2026-12-16)\n");
   return TestError::kPositions;
+}
+
+PolicySystem policy_system(const nlohmann::json& meta, const ModelOptions& flags, const CLI::App& app) {
+  return {model_options_with_flags(model_options_from_meta(meta), flags, app), task_from_meta(meta)};
 }
 
 }  // namespace nlinkrl::cli
