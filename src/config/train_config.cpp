@@ -65,6 +65,8 @@ std::vector<Field> fields(TrainConfig& c) {
       {"ppo", "hidden", &c.ppo.hidden},
       {"ppo", "normalize_advantage", &c.ppo.normalize_advantage},
       {"ppo", "backend", &c.ppo.backend},
+      {"ppo", "normalize_obs", &c.ppo.normalize_obs},
+      {"ppo", "normalize_reward", &c.ppo.normalize_reward},
       {"eval", "reward_threshold", &c.eval.reward_threshold},
       {"eval", "loss_threshold", &c.eval.loss_threshold},
       {"eval", "n_eval", &c.eval.n_eval},
@@ -72,6 +74,8 @@ std::vector<Field> fields(TrainConfig& c) {
       {"eval", "blowup", &c.eval.blowup},
       {"eval", "test_error", &c.eval.test_error},
       {"eval", "reeval_sets", &c.eval.reeval_sets},
+      {"eval", "trigger", &c.eval.trigger},
+      {"eval", "trigger_every", &c.eval.trigger_every},
       {"curriculum", "values", &c.curriculum.values},
       {"curriculum", "schedule", &c.curriculum.schedule},
       {"curriculum", "decay_steps", &c.curriculum.decay_steps},
@@ -153,31 +157,53 @@ void require(bool ok, const std::string& message) {
   if (!ok) throw UserError(message);
 }
 
-TrainConfig from_table(const toml::table& table, const std::string& path, int links_override) {
-  // The number of links selects the task defaults before the file's own values apply.
+struct Layer {
+  toml::table table;
+  std::string path;
+};
+
+// The number of links selects the task defaults before the files' own values apply.
+TrainConfig from_layers(const std::vector<Layer>& layers, int links_override) {
   int links = 1;
-  if (const auto* n = table.at_path("model.links").node()) links = integer<int>(*n, where(path, "model", "links"));
+  std::string links_from = layers.empty() ? std::string("defaults") : layers.back().path;
+  for (const auto& l : layers)
+    if (const auto* n = l.table.at_path("model.links").node()) {
+      links = integer<int>(*n, where(l.path, "model", "links"));
+      links_from = l.path;
+    }
   if (links_override > 0) links = links_override;
-  if (links < 1) throw UserError(fmt::format("{}: [model] links must be >= 1", path));
+  if (links < 1) throw UserError(fmt::format("{}: [model] links must be >= 1", links_from));
   TrainConfig c = TrainConfig::defaults(links);
   const auto all = fields(c);
-  for (const auto& [section, node] : table) {
-    const auto* sub = node.as_table();
-    if (sub == nullptr)
-      throw UserError(fmt::format("{}: '{}' is not a section (expected [model], [task], [ppo], "
-                                  "[eval], [curriculum] or [run])", path, section.str()));
-    for (const auto& [key, value] : *sub) {
-      const Field* match = nullptr;
-      for (const auto& f : all)
-        if (section.str() == f.section && key.str() == f.key) match = &f;
-      if (match == nullptr)
-        throw UserError(fmt::format("{}: unknown key [{}] {}", path, section.str(), key.str()));
-      assign(*match, value, path);
+  for (const auto& l : layers) {
+    for (const auto& [section, node] : l.table) {
+      const auto* sub = node.as_table();
+      if (sub == nullptr)
+        throw UserError(fmt::format("{}: '{}' is not a section (expected [model], [task], [ppo], "
+                                    "[eval], [curriculum] or [run])", l.path, section.str()));
+      for (const auto& [key, value] : *sub) {
+        const Field* match = nullptr;
+        for (const auto& f : all)
+          if (section.str() == f.section && key.str() == f.key) match = &f;
+        if (match == nullptr)
+          throw UserError(fmt::format("{}: unknown key [{}] {}", l.path, section.str(), key.str()));
+        assign(*match, value, l.path);
+      }
     }
   }
   c.model.links = links;
   c.validate();
   return c;
+}
+
+toml::table parse_toml_file(const std::string& path) {
+  try {
+    return toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    const auto& src = e.source();
+    throw UserError(fmt::format("{}:{}:{}: {}", path, src.begin.line, src.begin.column,
+                                std::string(e.description())));
+  }
 }
 }  // namespace
 
@@ -189,15 +215,13 @@ TrainConfig TrainConfig::defaults(int links) {
 }
 
 TrainConfig TrainConfig::from_toml_file(const std::string& path, int links_override) {
-  toml::table table;
-  try {
-    table = toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    const auto& src = e.source();
-    throw UserError(fmt::format("{}:{}:{}: {}", path, src.begin.line, src.begin.column,
-                                std::string(e.description())));
-  }
-  return from_table(table, path, links_override);
+  return from_toml_files({path}, links_override);
+}
+
+TrainConfig TrainConfig::from_toml_files(const std::vector<std::string>& paths, int links_override) {
+  std::vector<Layer> layers;
+  for (const auto& p : paths) layers.push_back({parse_toml_file(p), p});
+  return from_layers(layers, links_override);
 }
 
 TrainConfig TrainConfig::from_toml_string(const std::string& text, const std::string& origin,
@@ -208,7 +232,7 @@ TrainConfig TrainConfig::from_toml_string(const std::string& text, const std::st
   } catch (const toml::parse_error& e) {
     throw UserError(fmt::format("{}: {}", origin, std::string(e.description())));
   }
-  return from_table(table, origin, links_override);
+  return from_layers({{std::move(table), origin}}, links_override);
 }
 
 std::vector<std::string> TrainConfig::keys() {
@@ -259,6 +283,13 @@ void TrainConfig::validate() const {
   require(eval.reeval_sets >= 0 && eval.reeval_sets <= 1000,
           fmt::format("eval.reeval_sets must be in 0..1000, got {}", eval.reeval_sets));
   test_error();  // positions or state
+  require(eval.trigger == "gate" || eval.trigger == "every",
+          fmt::format("eval.trigger must be gate or every, got '{}'", eval.trigger));
+  require(eval.trigger_every >= 1 && eval.trigger_every <= 1000000,
+          fmt::format("eval.trigger_every must be in 1..1000000, got {}", eval.trigger_every));
+  require(eval.trigger == "every" || eval.trigger_every == 1,
+          fmt::format("eval.trigger_every = {} applies only with eval.trigger = \"every\" (it is \"{}\")",
+                      eval.trigger_every, eval.trigger));
   require(action == "continuous" || action == "discrete",
           fmt::format("action must be continuous or discrete, got '{}'", action));
   require(copies >= 1 && copies <= 1024, fmt::format("copies must be in 1..1024, got {}", copies));

@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include "nlinkrl/rl/obs_normalizer.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/fixed_dense.hpp"
 
@@ -14,8 +15,13 @@ namespace {
 constexpr Eigen::Index kBlock = 256;
 }  // namespace
 
-MlpController::MlpController(std::vector<MlpLayer> layers, MlpHead head) : layers_(std::move(layers)), head_(head) {
+MlpController::MlpController(std::vector<MlpLayer> layers, MlpHead head, std::optional<MlpInputNorm> norm)
+    : layers_(std::move(layers)), head_(head), norm_(std::move(norm)) {
   if (layers_.empty()) throw UserError("an MLP controller needs at least one layer");
+  if (norm_ && (static_cast<Eigen::Index>(norm_->mean.size()) != inputs() ||
+                static_cast<Eigen::Index>(norm_->std_dev.size()) != inputs()))
+    throw UserError(fmt::format("MLP input normaliser has {} means and {} deviations for {} inputs", norm_->mean.size(),
+                                norm_->std_dev.size(), inputs()));
   for (size_t i = 0; i < layers_.size(); ++i) {
     const auto& l = layers_[i];
     if (l.bias.size() != l.weight.rows() || (i > 0 && l.weight.cols() != layers_[i - 1].weight.rows()))
@@ -39,6 +45,7 @@ void MlpController::forces(const Eigen::MatrixXd& states, Eigen::VectorXd& force
   if (states.cols() != inputs())
     throw UserError(fmt::format("MLP controller takes {} state components, got {}", inputs(), states.cols()));
   x_ = states.transpose().cast<float>();  // the TorchScript module also casts to float first
+  if (norm_) normalize_columns(norm_->mean.data(), norm_->std_dev.data(), norm_->clip, x_.data(), x_.rows(), x_.cols());
   forces.resize(b);
   const size_t last = layers_.size() - 1;
   for (Eigen::Index c0 = 0; c0 < b; c0 += kBlock) {

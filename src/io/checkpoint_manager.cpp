@@ -20,13 +20,15 @@ namespace nlinkrl {
 namespace fs = std::filesystem;
 
 nlohmann::json ResumeState::to_json() const {
-  return {{"format", "nlinkrl-resume"}, {"format_version", 1},
+  nlohmann::json j = {{"format", "nlinkrl-resume"}, {"format_version", 1},
           {"timesteps", timesteps}, {"rollouts", rollouts}, {"evaluations", evaluations},
           {"last_loss", last_loss}, {"has_loss", has_loss}, {"wall_s", wall_s},
           {"params", params}, {"adam_m", adam_m}, {"adam_v", adam_v}, {"adam_steps", adam_steps},
           {"rng_policy", rng_policy}, {"rng_shuffle", rng_shuffle}, {"rng_env", rng_env},
           {"env_states", env_states}, {"episode_steps", episode_steps},
           {"episode_starts", episode_starts}, {"curriculum", curriculum}, {"success", success}};
+  if (!normalizer.is_null()) j["normalizer"] = normalizer;  // files without one stay as before
+  return j;
 }
 
 ResumeState ResumeState::from_json(const nlohmann::json& j) {
@@ -51,6 +53,7 @@ ResumeState ResumeState::from_json(const nlohmann::json& j) {
     j.at("episode_starts").get_to(s.episode_starts);
     s.curriculum = j.at("curriculum");
     j.at("success").get_to(s.success);
+    if (j.contains("normalizer")) s.normalizer = j.at("normalizer");
   } catch (const nlohmann::json::exception& e) {
     throw UserError(fmt::format("resume state has a missing or mistyped field: {}", e.what()));
   }

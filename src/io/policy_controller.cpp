@@ -1,6 +1,7 @@
 #include "nlinkrl/io/policy_controller.hpp"
 
 #include <cmath>
+#include <optional>
 #include <random>
 
 #include <fmt/format.h>
@@ -17,6 +18,11 @@ Eigen::MatrixXf to_eigen(const torch::Tensor& t) {
   const auto cols = c.dim() == 2 ? c.size(1) : 1;  // a bias is one column
   using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   return Eigen::Map<const RowMajor>(c.data_ptr<float>(), rows, cols);
+}
+
+std::vector<double> to_doubles(const torch::Tensor& t) {
+  const torch::Tensor c = t.detach().to(torch::kFloat64).contiguous().reshape({-1});
+  return std::vector<double>(c.data_ptr<double>(), c.data_ptr<double>() + c.numel());
 }
 
 // Largest |fast - module| over a fixed probe batch: states of several scales, so both the
@@ -43,7 +49,19 @@ std::unique_ptr<MlpController> extract(const LoadedPolicy& p, int dim, std::stri
   const auto& m = p.module;
   std::vector<MlpLayer> layers;
   MlpHead head;
+  std::optional<MlpInputNorm> norm;
   if (kind == "ppo") {
+    // A folded observation normaliser (actor_module with one): obs_mean, obs_std, clip in meta.
+    if (m.hasattr("obs_mean") || m.hasattr("obs_std")) {
+      const auto it = p.meta.find("obs_normalization");
+      if (!m.hasattr("obs_mean") || !m.hasattr("obs_std") || it == p.meta.end() || !it->is_object() ||
+          !it->contains("clip") || !it->at("clip").is_number()) {
+        why = "an observation normaliser without obs_mean, obs_std and meta obs_normalization.clip";
+        return nullptr;
+      }
+      norm = MlpInputNorm{to_doubles(m.attr("obs_mean").toTensor()), to_doubles(m.attr("obs_std").toTensor()),
+                          it->at("clip").get<double>()};
+    }
     // actor_module(): w0,b0 .. w2,b2 as parameters, tanh between, clamp or argmax head.
     for (int i = 0;; ++i) {
       const std::string w = fmt::format("w{}", i), b = fmt::format("b{}", i);
@@ -82,7 +100,7 @@ std::unique_ptr<MlpController> extract(const LoadedPolicy& p, int dim, std::stri
     return nullptr;
   }
   try {
-    return std::make_unique<MlpController>(std::move(layers), head);
+    return std::make_unique<MlpController>(std::move(layers), head, std::move(norm));
   } catch (const UserError& e) {
     why = e.what();
     return nullptr;
@@ -118,7 +136,8 @@ PolicyController make_policy_controller(const LoadedPolicy& policy, ForwardPath 
     if (auto fast = extract_mlp(policy, &why)) {
       std::string shape = std::to_string(fast->inputs());
       for (const auto& l : fast->layers()) shape += "-" + std::to_string(l.weight.rows());
-      pc.description = fmt::format("forward: Eigen fast path ({} {})", policy.meta.value("kind", "?"), shape);
+      pc.description = fmt::format("forward: Eigen fast path ({} {}{})", policy.meta.value("kind", "?"), shape,
+                                   fast->input_norm() ? ", normalised inputs" : "");
       pc.controller = std::move(fast);
       pc.path = ForwardPath::kFast;
       return pc;

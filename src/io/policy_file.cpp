@@ -121,13 +121,29 @@ PendulumModel model_from_meta(const nlohmann::json& meta) {
   return PendulumModel(model_options_from_meta(meta), task_from_meta(meta));
 }
 
-torch::jit::Module actor_module(const ActorCritic& policy, double force_max) {
+void record_obs_normalization(nlohmann::json& meta) {
+  meta["obs_normalization"] = {{"epsilon", ObsNormalizer::kEpsilon}, {"clip", ObsNormalizer::kClip}};
+}
+
+torch::jit::Module actor_module(const ActorCritic& policy, double force_max, const ObsNormalizer* normalizer) {
   torch::NoGradGuard no_grad;
   torch::jit::Module m("NlinkrlActor");
   const auto& layers = policy.actor_layers();
   for (size_t i = 0; i < layers.size(); ++i) {
     m.register_parameter(fmt::format("w{}", i), policy.weight(layers[i]).clone().detach(), false);
     m.register_parameter(fmt::format("b{}", i), policy.bias(layers[i]).clone().detach(), false);
+  }
+  // The normaliser as ObsNormalizer computes it: in double from the float state, then float.
+  std::string normalize;
+  if (normalizer) {
+    const auto d = static_cast<std::int64_t>(normalizer->mean().size());
+    const auto as_tensor = [d](const std::vector<double>& v) {
+      return torch::from_blob(const_cast<double*>(v.data()), {d}, torch::kFloat64).clone();
+    };
+    m.register_parameter("obs_mean", as_tensor(normalizer->mean()), false);
+    m.register_parameter("obs_std", as_tensor(normalizer->std_dev()), false);
+    static_assert(ObsNormalizer::kClip == 10.0, "the clip literal below");
+    normalize = "    x = torch.clamp((x.double() - self.obs_mean) / self.obs_std, -10.0, 10.0).float()\n";
   }
   // Inside define() only torch.* functions resolve (no torch.nn.functional).
   const std::string head = policy.discrete()
@@ -136,7 +152,7 @@ torch::jit::Module actor_module(const ActorCritic& policy, double force_max) {
       : fmt::format("    return torch.clamp(a, -1.0, 1.0) * {:.17g}\n", force_max);
   m.define(
       "def forward(self, states):\n"
-      "    x = states.float()\n"
+      "    x = states.float()\n" + normalize +
       "    h = torch.tanh(torch.matmul(x, self.w0.t()) + self.b0)\n"
       "    h = torch.tanh(torch.matmul(h, self.w1.t()) + self.b1)\n"
       "    a = torch.matmul(h, self.w2.t()) + self.b2\n" + head);

@@ -6,6 +6,7 @@ namespace nlinkrl {
 
 void ActorController::forces(const Eigen::MatrixXd& states, Eigen::VectorXd& forces) {
   obs_ = states.transpose().cast<float>();  // D x B columns
+  if (normalizer_) normalizer_->normalize(obs_);
   policy_.actor_forward(obs_, out_);
   const Eigen::Index b = states.rows();
   forces.resize(b);

@@ -17,11 +17,12 @@ RolloutBuffer::RolloutBuffer(int n_steps, int copies, int obs_dim, int action_di
 }
 
 void RolloutBuffer::add(const double* rewards, const unsigned char* episode_starts, const float* values,
-                        const float* log_probs) {
+                        const float* log_probs, const double* env_rewards) {
+  if (env_rewards == nullptr) env_rewards = rewards;
   const size_t base = static_cast<size_t>(pos_) * copies_;
   for (int k = 0; k < copies_; ++k) {
     rewards_[base + k] = static_cast<float>(rewards[k]);
-    raw_rewards_[base + k] = rewards[k];
+    raw_rewards_[base + k] = env_rewards[k];
     episode_starts_[base + k] = episode_starts[k];
     values_[base + k] = values[k];
     log_probs_[base + k] = log_probs[k];

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <random>
 #include <sstream>
 
@@ -23,8 +24,10 @@
 #include "nlinkrl/rl/action_head.hpp"
 #include "nlinkrl/rl/actor_controller.hpp"
 #include "nlinkrl/rl/actor_critic.hpp"
+#include "nlinkrl/rl/obs_normalizer.hpp"
 #include "nlinkrl/rl/ppo.hpp"
 #include "nlinkrl/rl/progress_row.hpp"
+#include "nlinkrl/rl/reward_scaler.hpp"
 #include "nlinkrl/rl/rollout_buffer.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
@@ -99,6 +102,23 @@ EvalResult last_evaluation(const std::vector<std::string>& rows) {
   return e;
 }
 
+// The rollout of the last evaluation in progress rows (0: none), for the "every" trigger.
+int last_evaluated_rollout(const std::vector<std::string>& rows) {
+  for (auto r = rows.rbegin(); r != rows.rend(); ++r) {
+    std::vector<std::string> cells;
+    std::stringstream s(*r);
+    std::string cell;
+    while (std::getline(s, cell, ',')) cells.push_back(cell);
+    if (cells.size() < 15 || cells[14].empty()) continue;
+    try {
+      return std::stoi(cells[0]);
+    } catch (const std::exception&) {
+      throw UserError(fmt::format("progress.csv row '{}' is damaged", *r));
+    }
+  }
+  return 0;
+}
+
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -145,25 +165,39 @@ class TrainingRun {
         ppo_(policy_, config.ppo),
         buffer_(n_steps_, K_, D_, 1),
         curriculum_(make_curriculum(config.curriculum, model_.links())),
+        obs_norm_(config.ppo.normalize_obs ? std::optional<ObsNormalizer>(D_) : std::nullopt),
+        reward_scaler_(config.ppo.normalize_reward ? std::optional<RewardScaler>(std::in_place, K_, config.ppo.gamma)
+                                                   : std::nullopt),
         rng_policy_(random_stream(config.seed, 1)),
         rng_shuffle_(random_stream(config.seed, 2)),
         checkpoints_(run_dir_, config.keep_checkpoints),
         protocol_(protocol_of(config, model_)),
-        live_(policy_, f_max_),
+        live_(policy_, f_max_, obs_norm_ ? &*obs_norm_ : nullptr),
         episode_starts_(K_, 1),
+        dones_(K_),
         obs_(D_, K_),
         values_(K_),
         log_probs_(K_),
-        forces_(K_) {}
+        forces_(K_),
+        scaled_rewards_(K_) {}
 
   TrainSummary run(bool resume) {
-    if (resume) restore();
-    else envs_.reset_all();
+    if (resume) {
+      restore();
+    } else {
+      envs_.reset_all();
+      count_observations();  // SB3's VecNormalize.reset() counts the first observations
+    }
     write_file_atomic(run_dir_ + "/config.toml", config_.to_toml());
     if (!options_.quiet)
-      fmt::print("nlinkrl train: {} links, {} actions, seed {}, budget {} timesteps, {} cop{}{}\n", model_.links(),
+      fmt::print("nlinkrl train: {} links, {} actions, seed {}, budget {} timesteps, {} cop{}{}{}\n", model_.links(),
                  action_name_, config_.seed, budget_, K_, K_ == 1 ? "y" : "ies",
-                 curriculum_ ? ", curriculum " + curriculum_->describe() : "");
+                 curriculum_ ? ", curriculum " + curriculum_->describe() : "",
+                 std::string(obs_norm_ ? ", observations normalised" : "") +
+                     (reward_scaler_ ? ", rewards scaled" : "") +
+                     (config_.eval.trigger == "every" ? fmt::format(", evaluation every {} rollouts above lambda_r",
+                                                                    config_.eval.trigger_every)
+                                                      : ""));
     while (loop_.timesteps < budget_ && !loop_.success) {
       const auto t_rollout = std::chrono::steady_clock::now();
       const double mean_reward = collect_rollout();
@@ -174,7 +208,7 @@ class TrainingRun {
       log_row(mean_reward, losses, evaluated, t_rollout);
       if (loop_.rollouts % config_.checkpoint_every == 0 || loop_.success || loop_.timesteps >= budget_) {
         loop_.wall_s = wall();
-        checkpoints_.save(snapshot(), actor_module(policy_, f_max_), meta());
+        checkpoints_.save(snapshot(), exported_actor(), meta());
       }
     }
     return finish();
@@ -190,6 +224,7 @@ class TrainingRun {
     bool has_loss = false;
     bool success = false;
     double wall_s = 0;  // at the last checkpoint, or on resume the time already spent
+    int last_eval_rollout = 0;  // the "every" trigger's clock (on resume: from progress.csv)
   };
 
   static EvalProtocol protocol_of(const TrainConfig& config, const PendulumModel& model) {
@@ -203,6 +238,23 @@ class TrainingRun {
 
   double wall() const { return wall_before_ + seconds_since(t_start_); }
 
+  // The policy file's module: raw states in, newtons out, the normaliser (frozen) folded in.
+  torch::jit::Module exported_actor() const { return actor_module(policy_, f_max_, obs_norm_ ? &*obs_norm_ : nullptr); }
+
+  // The observations the envs now show, counted by the normaliser (SB3: every observation a
+  // step or reset returns, before it is normalised).
+  void count_observations() {
+    if (!obs_norm_) return;
+    obs_ = envs_.states().transpose().cast<float>();
+    obs_norm_->update(obs_);
+  }
+
+  // The network's input: the states as float, normalised with the statistics as they are.
+  void observe() {
+    obs_ = envs_.states().transpose().cast<float>();
+    if (obs_norm_) obs_norm_->normalize(obs_);
+  }
+
   // n_steps steps of all K copies into the buffer; the returns and advantages; the mean reward.
   double collect_rollout() {
     buffer_.clear();
@@ -214,8 +266,8 @@ class TrainingRun {
         curriculum_->apply(loop_.timesteps, envs_, springs_);
         springs_off_ = curriculum_->finished(loop_.timesteps);
       }
-      // Observation = state; one actor and one critic call for the whole batch.
-      obs_ = envs_.states().transpose().cast<float>();
+      // Observation = state (normalised if configured); one actor and one critic call for the batch.
+      observe();
       float* obs_row = buffer_.obs_row();
       for (int k = 0; k < K_; ++k)
         for (int i = 0; i < D_; ++i) obs_row[k * D_ + i] = obs_(i, k);
@@ -224,19 +276,31 @@ class TrainingRun {
       sample_actions(buffer_.action_row());
       envs_.step(forces_.data());
       if (curriculum_) score_.add(envs_);
-      buffer_.add(envs_.rewards().data(), episode_starts_.data(), values_.data(), log_probs_.data());
-      // Time-limit truncation is not a terminal state: bootstrap with V(final state).
-      for (int k = 0; k < K_; ++k) {
-        if (!envs_.truncated()[k]) continue;
-        Eigen::MatrixXf final_obs = envs_.states().row(k).transpose().cast<float>();
+      for (int k = 0; k < K_; ++k) dones_[k] = envs_.terminated()[k] || envs_.truncated()[k];
+      // PPO learns from the scaled rewards; the buffer's mean reward stays the environment's.
+      const double* rewards = envs_.rewards().data();
+      if (reward_scaler_) {
+        reward_scaler_->scale(rewards, dones_.data(), scaled_rewards_.data());
+        rewards = scaled_rewards_.data();
+      }
+      buffer_.add(rewards, episode_starts_.data(), values_.data(), log_probs_.data(), envs_.rewards().data());
+      // Time-limit truncation is not a terminal state: bootstrap with V(final state). The
+      // final states are kept before the reset; SB3 normalises them after counting the
+      // observations that follow (the reset copies' first states).
+      truncated_.clear();
+      for (int k = 0; k < K_; ++k)
+        if (envs_.truncated()[k]) truncated_.push_back({k, envs_.states().row(k).transpose().cast<float>()});
+      for (int k = 0; k < K_; ++k) episode_starts_[k] = dones_[k];
+      envs_.reset_done();
+      count_observations();
+      for (auto& [k, final_obs] : truncated_) {
+        if (obs_norm_) obs_norm_->normalize(final_obs);
         policy_.critic_forward(final_obs, final_values_);
         buffer_.bootstrap_truncation(t, k, config_.ppo.gamma, final_values_[0]);
       }
-      for (int k = 0; k < K_; ++k) episode_starts_[k] = envs_.terminated()[k] || envs_.truncated()[k];
-      envs_.reset_done();
       loop_.timesteps += K_;
     }
-    obs_ = envs_.states().transpose().cast<float>();
+    observe();
     policy_.critic_forward(obs_, values_);
     buffer_.compute_returns_and_advantages(values_.data(), episode_starts_.data(), config_.ppo.gamma,
                                            config_.ppo.gae_lambda);
@@ -263,11 +327,19 @@ class TrainingRun {
     }
   }
 
-  // The paper's gate: evaluate when the rollout's mean reward and the last loss are good.
+  // The paper's gate: evaluate when the rollout's (unscaled) mean reward and the last loss are
+  // good; or, trigger "every", when the reward is good and trigger_every rollouts have passed
+  // since the last evaluation. What passes is the same either way.
+  bool should_evaluate(double mean_reward) const {
+    if (!(mean_reward > config_.eval.reward_threshold)) return false;
+    if (config_.eval.trigger == "every")
+      return loop_.last_eval_rollout == 0 || loop_.rollouts - loop_.last_eval_rollout >= config_.eval.trigger_every;
+    return loop_.has_loss && loop_.last_loss < config_.eval.loss_threshold;
+  }
+
   bool maybe_evaluate(double mean_reward) {
-    if (!(mean_reward > config_.eval.reward_threshold && loop_.has_loss &&
-          loop_.last_loss < config_.eval.loss_threshold))
-      return false;
+    if (!should_evaluate(mean_reward)) return false;
+    loop_.last_eval_rollout = loop_.rollouts;
     EvalProtocol gate = protocol_;
     gate.stop_early = true;  // the run only needs to know whether it passes
     const auto t_eval = std::chrono::steady_clock::now();
@@ -331,6 +403,7 @@ class TrainingRun {
 
   nlohmann::json meta() const {
     auto m = policy_meta(model_, "ppo", action_name_);
+    if (obs_norm_) record_obs_normalization(m);
     m["timesteps"] = loop_.timesteps;
     m["seed"] = config_.seed;
     record_test_error(m, config_.test_error());
@@ -363,6 +436,8 @@ class TrainingRun {
     s.episode_steps = envs_.episode_steps();
     s.episode_starts = episode_starts_;
     s.curriculum = curriculum_ ? curriculum_->to_json() : nlohmann::json();
+    if (obs_norm_) s.normalizer["obs_rms"] = obs_norm_->to_json();
+    if (reward_scaler_) s.normalizer["reward"] = reward_scaler_->to_json();
     return s;
   }
 
@@ -383,6 +458,17 @@ class TrainingRun {
       require(n <= model_.task().max_episode_steps,
               fmt::format("an episode at step {}, beyond max_episode_steps {}", n, model_.task().max_episode_steps));
     if (curriculum_) make_curriculum(config_.curriculum, model_.links())->from_json(s.curriculum);
+    // A normaliser that is not saved, or saved and not restored, must be impossible.
+    const bool has_obs = s.normalizer.is_object() && s.normalizer.contains("obs_rms");
+    const bool has_reward = s.normalizer.is_object() && s.normalizer.contains("reward");
+    require(has_obs == config_.ppo.normalize_obs,
+            fmt::format("ppo.normalize_obs is {} but the checkpoint has {} observation statistics",
+                        config_.ppo.normalize_obs, has_obs ? "its" : "no"));
+    require(has_reward == config_.ppo.normalize_reward,
+            fmt::format("ppo.normalize_reward is {} but the checkpoint has {} return statistics",
+                        config_.ppo.normalize_reward, has_reward ? "its" : "no"));
+    if (has_obs) ObsNormalizer(D_).from_json(s.normalizer.at("obs_rms"));
+    if (has_reward) RewardScaler(K_, config_.ppo.gamma).from_json(s.normalizer.at("reward"));
   }
 
   void restore() {
@@ -409,6 +495,8 @@ class TrainingRun {
       episode_starts_[k] = s.episode_starts[k];
     }
     if (curriculum_) curriculum_->from_json(s.curriculum);
+    if (obs_norm_) obs_norm_->from_json(s.normalizer.at("obs_rms"));
+    if (reward_scaler_) reward_scaler_->from_json(s.normalizer.at("reward"));
     std::ifstream in(run_dir_ + "/progress.csv");
     std::string line;
     std::getline(in, line);  // header
@@ -419,11 +507,12 @@ class TrainingRun {
                                   run_dir_, progress_rows_.size(), s.rollouts));
     progress_rows_.resize(s.rollouts);
     last_eval_ = last_evaluation(progress_rows_);  // summary.json reports it
+    loop_.last_eval_rollout = last_evaluated_rollout(progress_rows_);
   }
 
   // The final policy, re-tested on fresh initial states (one pass is not proof).
   TrainSummary finish() {
-    save_policy(run_dir_ + "/policy.pt", actor_module(policy_, f_max_), meta());
+    save_policy(run_dir_ + "/policy.pt", exported_actor(), meta());
     TrainSummary out;
     for (int set = 0; set < config_.eval.reeval_sets; ++set) {
       const auto seed = reeval_seed(config_.seed, set);
@@ -473,6 +562,8 @@ class TrainingRun {
   Ppo ppo_;
   RolloutBuffer buffer_;
   std::unique_ptr<CurriculumPolicy> curriculum_;
+  std::optional<ObsNormalizer> obs_norm_;    // ppo.normalize_obs: SB3 VecNormalize's obs_rms
+  std::optional<RewardScaler> reward_scaler_;  // ppo.normalize_reward: its ret_rms and returns
   std::mt19937_64 rng_policy_, rng_shuffle_;
   CheckpointManager checkpoints_;
   const EvalProtocol protocol_;
@@ -481,7 +572,7 @@ class TrainingRun {
   // The loop's state.
   LoopState loop_;
   double wall_before_ = 0;
-  std::vector<std::uint8_t> episode_starts_;
+  std::vector<std::uint8_t> episode_starts_, dones_;
   std::vector<std::string> progress_rows_;
   EvalResult last_eval_;
   SpringDampers springs_;
@@ -493,7 +584,12 @@ class TrainingRun {
   Eigen::MatrixXf obs_, out_;
   Eigen::VectorXf values_, final_values_;
   std::vector<float> log_probs_;
-  std::vector<double> forces_;
+  std::vector<double> forces_, scaled_rewards_;
+  struct Truncated {
+    int copy;
+    Eigen::MatrixXf final_obs;  // D x 1
+  };
+  std::vector<Truncated> truncated_;
 };
 
 }  // namespace

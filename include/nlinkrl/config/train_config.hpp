@@ -30,6 +30,8 @@ struct PpoConfig {
   int hidden = 64;              // two hidden tanh layers of this width, actor and critic
   bool normalize_advantage = true;
   std::string backend = "eigen";  // gradients: "eigen" (analytic, fast) or "torch" (autograd)
+  bool normalize_obs = false;     // SB3 VecNormalize norm_obs; part of the exported policy
+  bool normalize_reward = false;  // SB3 VecNormalize norm_reward (what PPO learns from only)
 };
 
 struct EvalConfig {
@@ -40,6 +42,10 @@ struct EvalConfig {
   double blowup = 100.0;          // ||[q, qdot]||_inf above this fails a test at once
   std::string test_error = "positions";  // e over positions (paper) or "state" (before 2026-12-16)
   int reeval_sets = 3;            // fresh sets of initial states for the final policy
+  // When to evaluate: "gate" (paper: reward > lambda_r and loss < lambda_l) or "every"
+  // (reward > lambda_r, at most once per trigger_every rollouts; no loss condition).
+  std::string trigger = "gate";
+  int trigger_every = 1;
 };
 
 struct CurriculumConfig {
@@ -70,6 +76,9 @@ struct TrainConfig {
   // Task defaults for model.links, then the TOML file (if any) on top.
   static TrainConfig defaults(int links);
   static TrainConfig from_toml_file(const std::string& path, int links_override = 0);
+  // Layers applied in order over the defaults (a preset, then a config file): a later file's
+  // value wins; model.links from the last file that sets it (or links_override).
+  static TrainConfig from_toml_files(const std::vector<std::string>& paths, int links_override = 0);
   // The same from TOML text; `origin` names it in error messages.
   static TrainConfig from_toml_string(const std::string& text, const std::string& origin,
                                       int links_override = 0);

@@ -6,6 +6,7 @@
 // summation order and tanh's last bits differ from LibTorch's).
 #pragma once
 
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -17,6 +18,13 @@ namespace nlinkrl {
 struct MlpLayer {
   Eigen::MatrixXf weight;  // out x in
   Eigen::VectorXf bias;    // out
+};
+
+// The observation normaliser folded into a policy file, applied to the float inputs first
+// (rl/obs_normalizer.hpp's formula: the module's own bits).
+struct MlpInputNorm {
+  std::vector<double> mean, std_dev;
+  double clip = 10.0;
 };
 
 // How the last layer's output becomes a force.
@@ -32,16 +40,18 @@ struct MlpHead {
 class MlpController : public Controller {
  public:
   // tanh after every layer but the last. Throws UserError if the shapes do not chain.
-  MlpController(std::vector<MlpLayer> layers, MlpHead head);
+  MlpController(std::vector<MlpLayer> layers, MlpHead head, std::optional<MlpInputNorm> norm = std::nullopt);
   void forces(const Eigen::MatrixXd& states, Eigen::VectorXd& forces) override;
 
   int inputs() const { return static_cast<int>(layers_.front().weight.cols()); }
   const std::vector<MlpLayer>& layers() const { return layers_; }
   const MlpHead& head() const { return head_; }
+  const std::optional<MlpInputNorm>& input_norm() const { return norm_; }
 
  private:
   std::vector<MlpLayer> layers_;
   MlpHead head_;
+  std::optional<MlpInputNorm> norm_;
   Eigen::MatrixXf x_;            // D x B inputs
   std::vector<Eigen::MatrixXf> h_;  // per layer, out x block
   std::vector<std::vector<float>> weights_row_major_;  // the kernels' layout

@@ -29,6 +29,9 @@ struct ResumeState {
   std::vector<int> episode_steps;
   std::vector<std::uint8_t> episode_starts;
   nlohmann::json curriculum;
+  // The observation normaliser's and reward scaler's state ({"obs_rms": .., "reward": ..});
+  // null (and not written) when the run has neither.
+  nlohmann::json normalizer;
   bool success = false;
 
   nlohmann::json to_json() const;

@@ -15,6 +15,7 @@
 #include "nlinkrl/eval/controller.hpp"
 #include "nlinkrl/eval/test_error.hpp"
 #include "nlinkrl/rl/actor_critic.hpp"
+#include "nlinkrl/rl/obs_normalizer.hpp"
 
 namespace nlinkrl {
 
@@ -36,8 +37,13 @@ void record_test_error(nlohmann::json& meta, TestError criterion);
 std::optional<TestError> test_error_from_meta(const nlohmann::json& meta);
 
 // TorchScript module of the deterministic actor (mean clipped to [-1, 1] times f_cart, or
-// argmax of the two logits for the discrete scheme).
-torch::jit::Module actor_module(const ActorCritic& policy, double force_max);
+// argmax of the two logits for the discrete scheme). With a normaliser its frozen statistics
+// are folded in (float64 parameters obs_mean, obs_std = sqrt(var + eps)): the module still
+// maps raw states to newtons.
+torch::jit::Module actor_module(const ActorCritic& policy, double force_max,
+                                const ObsNormalizer* normalizer = nullptr);
+// meta.json's record of a folded normaliser (its clip), read by the fast forward.
+void record_obs_normalization(nlohmann::json& meta);
 
 // Writes module + meta.json atomically (temporary name, then rename).
 void save_policy(const std::string& path, const torch::jit::Module& module, const nlohmann::json& meta);

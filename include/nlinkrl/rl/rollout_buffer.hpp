@@ -20,9 +20,10 @@ class RolloutBuffer {
   // Row t = current position; the caller fills obs/actions via the pointers, then add().
   float* obs_row() { return &obs_[static_cast<size_t>(pos_) * copies_ * obs_dim_]; }
   float* action_row() { return &actions_[static_cast<size_t>(pos_) * copies_ * action_dim_]; }
-  // Rewards, episode starts (1 if the observation begins an episode), values, log-probs.
+  // Rewards, episode starts (1 if the observation begins an episode), values, log-probs;
+  // env_rewards: the environment's own when `rewards` are scaled (mean_reward reports them).
   void add(const double* rewards, const unsigned char* episode_starts, const float* values,
-           const float* log_probs);
+           const float* log_probs, const double* env_rewards = nullptr);
   // At a time-limit truncation the episode did not end: r_t += gamma * V(final state).
   void bootstrap_truncation(int t, int copy, double gamma, float final_value);
 
