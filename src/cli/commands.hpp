@@ -43,6 +43,9 @@ TestError policy_test_error(const nlohmann::json& meta, const std::string& flag,
 // A drawing script: `given` if set, else $ENV_VAR, else tools/NAME of the source tree or beside
 // the binary; "" when none exists.
 std::string find_tool_script(const std::string& given, const char* env_var, const char* name);
+// The file of `train --preset NAME`: presets/NAME.toml ($NLINKRL_PRESETS, else the source
+// tree's or beside the binary); UserError naming the presets there for an unknown one.
+std::string find_preset(const std::string& name);
 // `s` in single quotes for /bin/sh.
 std::string shell_quote(const std::string& s);
 

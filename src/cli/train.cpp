@@ -17,7 +17,9 @@ struct TrainFlags {
   ModelOptions model;  // only the flags given are applied over the config
   int links = 1;
   std::uint64_t seed = 0;
-  std::string out, action, config_file, resume, test_error, time_limit;
+  std::string out, action, config_file, preset, resume, test_error, time_limit;
+  std::string normalize_obs, normalize_reward, eval_trigger;
+  int eval_every = 1;
   long max_steps = 0;
   int copies = 1, threads = 1;
   CurriculumConfig cl;
@@ -64,8 +66,22 @@ void add_train(CLI::App& root, Runner& run) {
   auto* max_steps = app->add_option("--max-steps", f->max_steps, "training budget in timesteps (default n_learn)");
   auto* copies = app->add_option("--copies", f->copies, "environment copies stepped together (default 1)");
   auto* test_error = add_test_error_option(*app, f->test_error, "(default: the config's, else positions)");
-  app->add_option("--config", f->config_file, "TOML file with any value of DESIGN's tables (flags override it)")
+  app->add_option("--preset", f->preset, "presets/NAME.toml under the config file and flags (paper: the default; robust)");
+  app->add_option("--config", f->config_file, "TOML file with any value of DESIGN's tables (over --preset; flags override it)")
       ->check(CLI::ExistingFile);
+  auto* norm_obs = app->add_option("--normalize-obs", f->normalize_obs,
+                                   "on: observations normalised by running statistics (SB3 VecNormalize; part of "
+                                   "policy.pt); off: raw states (default)")
+                       ->check(CLI::IsMember({"on", "off"}));
+  auto* norm_reward = app->add_option("--normalize-reward", f->normalize_reward,
+                                      "on: PPO learns from rewards scaled by the running std of the discounted "
+                                      "return (SB3 norm_reward); off (default)")
+                          ->check(CLI::IsMember({"on", "off"}));
+  auto* eval_trigger = app->add_option("--eval-trigger", f->eval_trigger,
+                                       "gate: evaluate when reward > lambda_r and loss < lambda_l (paper, default); "
+                                       "every: when reward > lambda_r, every --eval-every rollouts")
+                           ->check(CLI::IsMember({"gate", "every"}));
+  auto* eval_every = app->add_option("--eval-every", f->eval_every, "rollouts between evaluations of --eval-trigger every (1)");
   app->add_option("--resume", f->resume, "continue the run in this directory from its last checkpoint")
       ->check(CLI::ExistingDirectory);
   add_model_options(*app, f->model, false);
@@ -115,10 +131,13 @@ void add_train(CLI::App& root, Runner& run) {
           fmt::print(stderr, "nlinkrl: note: {} has no eval.test_error (written before the choice); the run "
                              "continues with 'state', its criterion so far\n", file);
         }
-      } else if (!f->config_file.empty()) {
-        c = TrainConfig::from_toml_file(f->config_file, links->count() ? f->links : 0);
       } else {
-        c = TrainConfig::defaults(f->links);
+        // The layers in order: preset, config file, then the flags below.
+        std::vector<std::string> layers;
+        if (!f->preset.empty()) layers.push_back(find_preset(f->preset));
+        if (!f->config_file.empty()) layers.push_back(f->config_file);
+        c = layers.empty() ? TrainConfig::defaults(f->links)
+                           : TrainConfig::from_toml_files(layers, links->count() ? f->links : 0);
       }
       if (seed->count()) c.seed = f->seed;
       if (action->count()) c.action = f->action;
@@ -127,6 +146,10 @@ void add_train(CLI::App& root, Runner& run) {
       if (test_error->count()) c.eval.test_error = f->test_error;
       c.model = model_options_with_flags(c.model, f->model, *app);
       if (time_limit->count()) c.task.time_limit = f->time_limit == "on";
+      if (norm_obs->count()) c.ppo.normalize_obs = f->normalize_obs == "on";
+      if (norm_reward->count()) c.ppo.normalize_reward = f->normalize_reward == "on";
+      if (eval_trigger->count()) c.eval.trigger = f->eval_trigger;
+      if (eval_every->count()) c.eval.trigger_every = f->eval_every;
       if (clv->count()) c.curriculum.values = f->cl.values;
       if (cls->count()) c.curriculum.schedule = f->cl.schedule;
       if (cld->count()) c.curriculum.decay_steps = f->cl.decay_steps;
