@@ -72,6 +72,17 @@ set(NLINKRL_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter
 # through io/policy_file.hpp, rl/actor_critic.hpp, rl/actor_export.hpp, io/lqr_policy.hpp):
 # the *_TORCH lists below. A file on the wrong list still builds, only slower.
 
+# Marks every file of `sources` whose name (without extension) is not in `torch_files` as
+# built without the precompiled LibTorch header.
+function(nlinkrl_skip_pch sources torch_files)
+  foreach(src IN LISTS sources)
+    get_filename_component(name ${src} NAME_WE)
+    if(NOT name IN_LIST torch_files)
+      set_source_files_properties(${src} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+    endif()
+  endforeach()
+endfunction()
+
 # Parts without LibTorch: util, env, curriculum, eval, config.
 file(GLOB_RECURSE NLINKRL_CORE_SOURCES CONFIGURE_DEPENDS
   src/util/*.cpp src/env/*.cpp src/curriculum/*.cpp src/eval/*.cpp src/config/*.cpp)
@@ -94,7 +105,11 @@ target_compile_options(nlinkrl_torch PRIVATE ${NLINKRL_WARNINGS})
 set_source_files_properties(src/train/trainer.cpp PROPERTIES COMPILE_DEFINITIONS "NLINKRL_VERSION=\"${PROJECT_VERSION}\"")
 target_link_libraries(nlinkrl_torch PUBLIC nlinkrl_core ${TORCH_LIBRARIES})
 target_precompile_headers(nlinkrl_torch PRIVATE <torch/torch.h> <torch/script.h>)
-set_source_files_properties(src/rl/rollout_buffer.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+# rl's rollout buffer and normalisers need no LibTorch header.
+set(NLINKRL_LIB_TORCH actor_controller actor_critic actor_export ppo  # rl
+    checkpoint_manager lqr_policy opened_policy policy_controller policy_file  # io
+    trainer progress_row)  # train
+nlinkrl_skip_pch("${NLINKRL_TORCH_SOURCES}" "${NLINKRL_LIB_TORCH}")
 
 # The sweep runs trainings (train()) but includes no LibTorch header.
 file(GLOB_RECURSE NLINKRL_SWEEP_SOURCES CONFIGURE_DEPENDS src/sweep/*.cpp)
@@ -102,16 +117,6 @@ add_library(nlinkrl_sweep STATIC ${NLINKRL_SWEEP_SOURCES})
 target_compile_options(nlinkrl_sweep PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl_sweep PUBLIC nlinkrl_torch)
 
-# Marks every file of `sources` that is not in `torch_files` (names relative to `dir`) as
-# built without the precompiled LibTorch header.
-function(nlinkrl_skip_pch dir sources torch_files)
-  foreach(src IN LISTS sources)
-    get_filename_component(name ${src} NAME_WE)
-    if(NOT name IN_LIST torch_files)
-      set_source_files_properties(${src} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
-    endif()
-  endforeach()
-endfunction()
 
 # `nlinkrl --version`: the version, the git commit (re-read at every build), build type and ISA.
 if(NLINKRL_NATIVE)
@@ -128,7 +133,7 @@ add_custom_target(nlinkrl_git_commit
 
 file(GLOB_RECURSE NLINKRL_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 set(NLINKRL_CLI_TORCH animate bench_ppo eval lqr policy_options zone)
-nlinkrl_skip_pch(src/cli "${NLINKRL_CLI_SOURCES}" "${NLINKRL_CLI_TORCH}")
+nlinkrl_skip_pch("${NLINKRL_CLI_SOURCES}" "${NLINKRL_CLI_TORCH}")
 add_executable(nlinkrl ${NLINKRL_CLI_SOURCES} ${CMAKE_BINARY_DIR}/git_commit.cpp)
 add_dependencies(nlinkrl nlinkrl_git_commit)
 set_source_files_properties(src/cli/main.cpp PROPERTIES COMPILE_DEFINITIONS
@@ -136,6 +141,7 @@ set_source_files_properties(src/cli/main.cpp PROPERTIES COMPILE_DEFINITIONS
 set_source_files_properties(${CMAKE_BINARY_DIR}/git_commit.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 # The drawing scripts of a build that is not installed: the source tree configured here.
 set_source_files_properties(src/cli/tool_script.cpp PROPERTIES COMPILE_DEFINITIONS "NLINKRL_TOOLS_DIR=\"${CMAKE_SOURCE_DIR}/tools\"")
+set_source_files_properties(src/cli/preset.cpp PROPERTIES COMPILE_DEFINITIONS "NLINKRL_PRESETS_DIR=\"${CMAKE_SOURCE_DIR}/presets\"")
 target_compile_options(nlinkrl PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl PRIVATE nlinkrl_sweep CLI11::CLI11 benchmark::benchmark)
 target_precompile_headers(nlinkrl REUSE_FROM nlinkrl_torch)
@@ -148,8 +154,9 @@ endif()
 enable_testing()
 # Not recursive: tests/fuzz/ holds libFuzzer targets with their own main (tools/fuzz.sh).
 file(GLOB NLINKRL_TEST_SOURCES CONFIGURE_DEPENDS tests/*.cpp)
-set(NLINKRL_TEST_TORCH test_cli test_fast_forward test_io test_lqr test_reliability test_rl test_train test_zone)
-nlinkrl_skip_pch(tests "${NLINKRL_TEST_SOURCES}" "${NLINKRL_TEST_TORCH}")
+set(NLINKRL_TEST_TORCH test_cli test_fast_forward test_io test_lqr test_normalizer test_reliability test_rl test_train
+    test_zone)
+nlinkrl_skip_pch("${NLINKRL_TEST_SOURCES}" "${NLINKRL_TEST_TORCH}")
 add_executable(nlinkrl_tests ${NLINKRL_TEST_SOURCES})
 target_compile_options(nlinkrl_tests PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl_tests PRIVATE nlinkrl_sweep Catch2::Catch2)

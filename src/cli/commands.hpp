@@ -63,5 +63,8 @@ struct ScriptResult {
 // Runs /usr/bin/python3 SCRIPT ARGS... without a shell (arguments are passed as they are);
 // UserError when Python is missing or cannot be started.
 ScriptResult run_python_script(const std::string& script, const std::vector<std::string>& args);
+// The file of `train --preset NAME`: presets/NAME.toml ($NLINKRL_PRESETS, else beside the
+// binary or the source tree); UserError naming the presets there for an unknown one.
+std::string find_preset(const std::string& name);
 
 }  // namespace nlinkrl::cli

@@ -33,6 +33,9 @@ struct TrainConfig {
   // Task defaults for model.links, then the TOML file (if any) on top.
   static TrainConfig defaults(int links);
   static TrainConfig from_toml_file(const std::string& path, int links_override = 0);
+  // Layers applied in order over the defaults (a preset, then a config file): a later file's
+  // value wins; model.links from the last file that sets it (or links_override).
+  static TrainConfig from_toml_files(const std::vector<std::string>& paths, int links_override = 0);
   // The same from TOML text; `origin` names it in error messages.
   static TrainConfig from_toml_string(const std::string& text, const std::string& origin,
                                       int links_override = 0);

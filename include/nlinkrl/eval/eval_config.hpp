@@ -16,6 +16,10 @@ struct EvalConfig {
   double blowup = EvalProtocol{}.blowup;   // ||[q, qdot]||_inf above this fails a test at once
   std::string test_error = "positions";  // e over positions (paper) or "state" (before 2026-12-16)
   int reeval_sets = 3;            // fresh sets of initial states for the final policy
+  // When to evaluate: "gate" (paper: reward > lambda_r and loss < lambda_l) or "every"
+  // (reward > lambda_r, at most once per trigger_every rollouts; no loss condition).
+  std::string trigger = "gate";
+  int trigger_every = 1;
 };
 
 }  // namespace nlinkrl

@@ -22,6 +22,8 @@ struct PpoConfig {
   int hidden = 64;              // two hidden tanh layers of this width, actor and critic
   bool normalize_advantage = true;
   std::string backend = "eigen";  // gradients: "eigen" (analytic, fast) or "torch" (autograd)
+  bool normalize_obs = false;     // SB3 VecNormalize norm_obs; part of the exported policy
+  bool normalize_reward = false;  // SB3 VecNormalize norm_reward (what PPO learns from only)
 };
 
 }  // namespace nlinkrl
