@@ -195,6 +195,27 @@ nlohmann::json drawing_spec(const AnimateFlags& f, const PendulumModel& model, c
   return spec;
 }
 
+// The policy's run (or the given forces'), then --compare's, from the same initial state.
+std::vector<Run> simulate_runs(const AnimateFlags& f, const PendulumModel& model, const Eigen::RowVectorXd& s0,
+                               int steps, const std::vector<double>& given, const EvalProtocol& protocol,
+                               const std::optional<LoadedPolicy>& loaded, const std::optional<LoadedPolicy>& other) {
+  std::vector<Run> runs;
+  if (loaded) {
+    PolicyController pc = make_policy_controller(*loaded, ForwardPath::kFast);
+    runs.push_back(simulate_run(model, s0, steps, pc.controller.get(), given, protocol));
+    runs.back().label = fmt::format("{} ({})", fs::path(f.policy).filename().string(), loaded->meta.value("kind", "?"));
+  } else {
+    runs.push_back(simulate_run(model, s0, steps, nullptr, given, protocol));
+    runs.back().label = f.force_csv.empty() ? fmt::format("force {:g} N", f.force) : "forces from " + fs::path(f.force_csv).filename().string();
+  }
+  if (other) {
+    PolicyController pc = make_policy_controller(*other, ForwardPath::kFast);
+    runs.push_back(simulate_run(model, s0, steps, pc.controller.get(), given, protocol));
+    runs.back().label = fmt::format("{} ({})", fs::path(f.compare).filename().string(), other->meta.value("kind", "?"));
+  }
+  return runs;
+}
+
 int run_animate(const AnimateFlags& f, const CLI::App& app) {
   use_threads(1);
   const long frames = check_flags(f, app);
@@ -238,22 +259,7 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
   protocol.test_error = loaded ? policy_test_error(loaded->meta, f.test_error, app)
                                : (app.count("--test-error") ? parse_test_error(f.test_error, "--test-error")
                                                             : TestError::kPositions);
-  std::vector<Run> runs;
-  std::vector<std::string> files{f.policy};
-  if (loaded) {
-    PolicyController pc = make_policy_controller(*loaded, ForwardPath::kFast);
-    runs.push_back(simulate_run(model, s0, steps, pc.controller.get(), given, protocol));
-    runs.back().label = fmt::format("{} ({})", fs::path(f.policy).filename().string(), loaded->meta.value("kind", "?"));
-  } else {
-    runs.push_back(simulate_run(model, s0, steps, nullptr, given, protocol));
-    runs.back().label = f.force_csv.empty() ? fmt::format("force {:g} N", f.force) : "forces from " + fs::path(f.force_csv).filename().string();
-  }
-  if (other) {
-    PolicyController pc = make_policy_controller(*other, ForwardPath::kFast);
-    runs.push_back(simulate_run(model, s0, steps, pc.controller.get(), given, protocol));
-    runs.back().label = fmt::format("{} ({})", fs::path(f.compare).filename().string(), other->meta.value("kind", "?"));
-    files.push_back(f.compare);
-  }
+  const std::vector<Run> runs = simulate_runs(f, model, s0, steps, given, protocol, loaded, other);
 
   // The script's inputs beside the output, under a temporary name (removed when it is done).
   const std::string tmp =

@@ -53,126 +53,140 @@ void reject_ignored_curriculum_flags(const CurriculumConfig& cl, const CLI::Opti
                                 decay_steps->get_name()));
 }
 
+// A resumed run is the run its config.toml describes: a flag that would change it (or write it
+// elsewhere) is refused, never silently dropped. Only the budget may grow (--max-steps: the
+// same run, continued further, and config.toml records it).
+TrainConfig resumed_config(const TrainFlags& f, const CLI::App& app) {
+  for (const CLI::Option* o : app.get_options())
+    if (o->count() > 0 && o->get_name() != "--resume" && o->get_name() != "--quiet" &&
+        o->get_name() != "--threads" && o->get_name() != "--max-steps")
+      throw UserError(fmt::format("{} cannot be given with --resume: the run continues as its config.toml "
+                                  "says (only --max-steps, --threads and --quiet may be added)",
+                                  o->get_name()));
+  const std::string file = f.resume + "/config.toml";
+  if (!std::filesystem::exists(file)) throw UserError(fmt::format("'{}' has no config.toml", f.resume));
+  TrainConfig c = TrainConfig::from_toml_file(file);
+  // A run started before the choice existed was judged on the full state; it goes on so.
+  if (!toml::parse_file(file).at_path("eval.test_error")) {
+    c.eval.test_error = test_error_name(TestError::kState);
+    fmt::print(stderr, "nlinkrl: note: {} has no eval.test_error (written before the choice); the run "
+                       "continues with 'state', its criterion so far\n", file);
+  }
+  return c;
+}
+
+// The flags the user gave, over the config (each only if given).
+void apply_flags(TrainConfig& c, const TrainFlags& f, const CLI::App& app) {
+  const auto given = [&app](const char* name) { return app.count(name) > 0; };
+  if (given("--seed")) c.seed = f.seed;
+  if (given("--action")) c.action = f.action;
+  if (given("--max-steps")) c.max_steps = f.max_steps;
+  if (given("--copies")) c.copies = f.copies;
+  if (given("--test-error")) c.eval.test_error = f.test_error;
+  c.model = model_options_with_flags(c.model, f.model, app);
+  if (given("--time-limit")) c.task.time_limit = f.time_limit == "on";
+  if (given("--normalize-obs")) c.ppo.normalize_obs = f.normalize_obs == "on";
+  if (given("--normalize-reward")) c.ppo.normalize_reward = f.normalize_reward == "on";
+  if (given("--eval-trigger")) c.eval.trigger = f.eval_trigger;
+  if (given("--eval-every")) c.eval.trigger_every = f.eval_every;
+  CurriculumConfig& cl = c.curriculum;
+  if (given("--cl-values")) cl.values = f.cl.values;
+  if (given("--cl-schedule")) cl.schedule = f.cl.schedule;
+  if (given("--cl-decay-steps")) cl.decay_steps = f.cl.decay_steps;
+  if (given("--cl-function")) cl.function = f.cl.function;
+  if (given("--cl-factor")) cl.factor = f.cl.factor;
+  if (given("--cl-damping")) cl.damping = f.cl.damping;
+  if (given("--cl-adaptive")) cl.adaptive = true;
+  if (given("--cl-min-step")) cl.adaptive_params.min_step = f.cl.adaptive_params.min_step;
+  if (given("--cl-max-step")) cl.adaptive_params.max_step = f.cl.adaptive_params.max_step;
+  if (given("--cl-floor")) cl.adaptive_params.floor = f.cl.adaptive_params.floor;
+  const auto opt = [&app](const char* name) { return app.get_option(name); };
+  reject_ignored_curriculum_flags(cl, opt("--cl-decay-steps"), {opt("--cl-function"), opt("--cl-factor")},
+                                  {opt("--cl-min-step"), opt("--cl-max-step"), opt("--cl-floor")},
+                                  {opt("--cl-damping"), opt("--cl-adaptive")});
+}
+
+int run_train(const TrainFlags& f, const CLI::App& app) {
+  use_threads(f.threads);
+  TrainConfig c;
+  if (!f.resume.empty()) {
+    c = resumed_config(f, app);
+  } else {
+    // The layers in order: preset, config file, then the flags.
+    std::vector<std::string> layers;
+    if (!f.preset.empty()) layers.push_back(find_preset(f.preset));
+    if (!f.config_file.empty()) layers.push_back(f.config_file);
+    c = layers.empty() ? TrainConfig::defaults(f.links)
+                       : TrainConfig::from_toml_files(layers, app.count("--links") ? f.links : 0);
+  }
+  apply_flags(c, f, app);
+  std::string dir = f.resume.empty() ? f.out : f.resume;
+  if (dir.empty()) dir = fmt::format("runs/{}link_seed{}", c.model.links, c.seed);
+  TrainOptions opt;
+  opt.quiet = f.quiet;
+  train(c, dir, !f.resume.empty(), opt);
+  return 0;
+}
+
 }  // namespace
 
 void add_train(CLI::App& root, Runner& run) {
   auto f = std::make_shared<TrainFlags>();
   auto* app = root.add_subcommand("train", "train a PPO controller (paper 2.2-2.5); writes a run directory");
-  auto* links = app->add_option("--links", f->links, "number of pendulum links N")->capture_default_str();
-  auto* seed = app->add_option("--seed", f->seed, "seed of initial states, network init and sampling")->capture_default_str();
+  app->add_option("--links", f->links, "number of pendulum links N")->capture_default_str();
+  app->add_option("--seed", f->seed, "seed of initial states, network init and sampling")->capture_default_str();
   app->add_option("--out", f->out, "run directory (default runs/<links>link_seed<S>)");
-  auto* action = app->add_option("--action", f->action, "continuous | discrete (default continuous)")
-                     ->check(CLI::IsMember({"continuous", "discrete"}));
-  auto* max_steps = app->add_option("--max-steps", f->max_steps, "training budget in timesteps (default n_learn)");
-  auto* copies = app->add_option("--copies", f->copies, "environment copies stepped together (default 1)");
-  auto* test_error = add_test_error_option(*app, f->test_error, "(default: the config's, else positions)");
+  app->add_option("--action", f->action, "continuous | discrete (default continuous)")
+      ->check(CLI::IsMember({"continuous", "discrete"}));
+  app->add_option("--max-steps", f->max_steps, "training budget in timesteps (default n_learn)");
+  app->add_option("--copies", f->copies, "environment copies stepped together (default 1)");
+  add_test_error_option(*app, f->test_error, "(default: the config's, else positions)");
   app->add_option("--preset", f->preset, "presets/NAME.toml under the config file and flags (paper: the default; robust)");
   app->add_option("--config", f->config_file, "TOML file with any value of DESIGN's tables (over --preset; flags override it)")
       ->check(CLI::ExistingFile);
-  auto* norm_obs = app->add_option("--normalize-obs", f->normalize_obs,
-                                   "on: observations normalised by running statistics (SB3 VecNormalize; part of "
-                                   "policy.pt); off: raw states (default)")
-                       ->check(CLI::IsMember({"on", "off"}));
-  auto* norm_reward = app->add_option("--normalize-reward", f->normalize_reward,
-                                      "on: PPO learns from rewards scaled by the running std of the discounted "
-                                      "return (SB3 norm_reward); off (default)")
-                          ->check(CLI::IsMember({"on", "off"}));
-  auto* eval_trigger = app->add_option("--eval-trigger", f->eval_trigger,
-                                       "gate: evaluate when reward > lambda_r and loss < lambda_l (paper, default); "
-                                       "every: when reward > lambda_r, every --eval-every rollouts")
-                           ->check(CLI::IsMember({"gate", "every"}));
-  auto* eval_every = app->add_option("--eval-every", f->eval_every, "rollouts between evaluations of --eval-trigger every (1)");
+  app->add_option("--normalize-obs", f->normalize_obs,
+                  "on: observations normalised by running statistics (SB3 VecNormalize; part of "
+                  "policy.pt); off: raw states (default)")
+      ->check(CLI::IsMember({"on", "off"}));
+  app->add_option("--normalize-reward", f->normalize_reward,
+                  "on: PPO learns from rewards scaled by the running std of the discounted "
+                  "return (SB3 norm_reward); off (default)")
+      ->check(CLI::IsMember({"on", "off"}));
+  app->add_option("--eval-trigger", f->eval_trigger,
+                  "gate: evaluate when reward > lambda_r and loss < lambda_l (paper, default); "
+                  "every: when reward > lambda_r, every --eval-every rollouts")
+      ->check(CLI::IsMember({"gate", "every"}));
+  app->add_option("--eval-every", f->eval_every, "rollouts between evaluations of --eval-trigger every (1)");
   app->add_option("--resume", f->resume, "continue the run in this directory from its last checkpoint")
       ->check(CLI::ExistingDirectory);
   add_model_options(*app, f->model, false);
-  auto* time_limit = app->add_option("--time-limit", f->time_limit,
-                                     "on: episodes are truncated at max_episode_steps (default); "
-                                     "off: only the thresholds end them")
-                         ->check(CLI::IsMember({"on", "off"}));
-  auto* clv = app->add_option("--cl-values", f->cl.values, "curriculum control values c_cart,c_1..c_N (decay to 0)");
-  auto* cls = app->add_option("--cl-schedule", f->cl.schedule, "curriculum stages, e.g. \"1,8@5000;0.5,4@9000\"");
-  auto* cld = app->add_option("--cl-decay-steps", f->cl.decay_steps, "timestep at which --cl-values reach 0");
-  auto* clf = app->add_option("--cl-function", f->cl.function, "decay function")
-                  ->capture_default_str()
-                  ->check(CLI::IsMember({"linear", "exponential", "quadratic", "sqrt", "discrete"}));
-  auto* clk = app->add_option("--cl-factor", f->cl.factor, "decay factor of the exponential function")
-                  ->capture_default_str();
-  auto* clz = app->add_option("--cl-damping", f->cl.damping, "damping ratio zeta [s]: d = zeta * k")
-                  ->capture_default_str();
-  auto* cla = app->add_flag("--cl-adaptive", f->cl.adaptive, "withdraw assistance on performance (docs/curriculum.md)");
-  auto* clmin = app->add_option("--cl-min-step", f->cl.adaptive_params.min_step,
-                                "adaptive: fraction of the help left withdrawn per rollout at score 0")
-                    ->capture_default_str();
-  auto* clmax = app->add_option("--cl-max-step", f->cl.adaptive_params.max_step,
-                                "adaptive: ... at score 1")->capture_default_str();
-  auto* clfl = app->add_option("--cl-floor", f->cl.adaptive_params.floor,
-                               "adaptive: level below which the help ends for good")
-                   ->capture_default_str();
+  app->add_option("--time-limit", f->time_limit,
+                  "on: episodes are truncated at max_episode_steps (default); "
+                  "off: only the thresholds end them")
+      ->check(CLI::IsMember({"on", "off"}));
+  app->add_option("--cl-values", f->cl.values, "curriculum control values c_cart,c_1..c_N (decay to 0)");
+  app->add_option("--cl-schedule", f->cl.schedule, "curriculum stages, e.g. \"1,8@5000;0.5,4@9000\"");
+  app->add_option("--cl-decay-steps", f->cl.decay_steps, "timestep at which --cl-values reach 0");
+  app->add_option("--cl-function", f->cl.function, "decay function")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"linear", "exponential", "quadratic", "sqrt", "discrete"}));
+  app->add_option("--cl-factor", f->cl.factor, "decay factor of the exponential function")
+      ->capture_default_str();
+  app->add_option("--cl-damping", f->cl.damping, "damping ratio zeta [s]: d = zeta * k")
+      ->capture_default_str();
+  app->add_flag("--cl-adaptive", f->cl.adaptive, "withdraw assistance on performance (docs/curriculum.md)");
+  app->add_option("--cl-min-step", f->cl.adaptive_params.min_step,
+                  "adaptive: fraction of the help left withdrawn per rollout at score 0")
+      ->capture_default_str();
+  app->add_option("--cl-max-step", f->cl.adaptive_params.max_step,
+                  "adaptive: ... at score 1")->capture_default_str();
+  app->add_option("--cl-floor", f->cl.adaptive_params.floor,
+                  "adaptive: level below which the help ends for good")
+      ->capture_default_str();
   app->add_option("--threads", f->threads, "LibTorch/OpenBLAS threads (1 keeps runs deterministic)")->capture_default_str();
   app->add_flag("--quiet", f->quiet, "no progress lines");
 
-  app->callback([=, &run] {
-    run = [=] {
-      use_threads(f->threads);
-      std::string dir = f->out;
-      TrainConfig c;
-      if (!f->resume.empty()) {
-        // A resumed run is the run its config.toml describes: a flag that would change it (or
-        // write it elsewhere) is refused, never silently dropped. Only the budget may grow
-        // (--max-steps: the same run, continued further, and config.toml records it).
-        for (const CLI::Option* o : app->get_options())
-          if (o->count() > 0 && o->get_name() != "--resume" && o->get_name() != "--quiet" &&
-              o->get_name() != "--threads" && o->get_name() != "--max-steps")
-            throw UserError(fmt::format("{} cannot be given with --resume: the run continues as its config.toml "
-                                        "says (only --max-steps, --threads and --quiet may be added)",
-                                        o->get_name()));
-        dir = f->resume;
-        const std::string file = dir + "/config.toml";
-        if (!std::filesystem::exists(file)) throw UserError(fmt::format("'{}' has no config.toml", dir));
-        c = TrainConfig::from_toml_file(file);
-        // A run started before the choice existed was judged on the full state; it goes on so.
-        if (!test_error->count() && !toml::parse_file(file).at_path("eval.test_error")) {
-          c.eval.test_error = test_error_name(TestError::kState);
-          fmt::print(stderr, "nlinkrl: note: {} has no eval.test_error (written before the choice); the run "
-                             "continues with 'state', its criterion so far\n", file);
-        }
-      } else {
-        // The layers in order: preset, config file, then the flags below.
-        std::vector<std::string> layers;
-        if (!f->preset.empty()) layers.push_back(find_preset(f->preset));
-        if (!f->config_file.empty()) layers.push_back(f->config_file);
-        c = layers.empty() ? TrainConfig::defaults(f->links)
-                           : TrainConfig::from_toml_files(layers, links->count() ? f->links : 0);
-      }
-      if (seed->count()) c.seed = f->seed;
-      if (action->count()) c.action = f->action;
-      if (max_steps->count()) c.max_steps = f->max_steps;
-      if (copies->count()) c.copies = f->copies;
-      if (test_error->count()) c.eval.test_error = f->test_error;
-      c.model = model_options_with_flags(c.model, f->model, *app);
-      if (time_limit->count()) c.task.time_limit = f->time_limit == "on";
-      if (norm_obs->count()) c.ppo.normalize_obs = f->normalize_obs == "on";
-      if (norm_reward->count()) c.ppo.normalize_reward = f->normalize_reward == "on";
-      if (eval_trigger->count()) c.eval.trigger = f->eval_trigger;
-      if (eval_every->count()) c.eval.trigger_every = f->eval_every;
-      if (clv->count()) c.curriculum.values = f->cl.values;
-      if (cls->count()) c.curriculum.schedule = f->cl.schedule;
-      if (cld->count()) c.curriculum.decay_steps = f->cl.decay_steps;
-      if (clf->count()) c.curriculum.function = f->cl.function;
-      if (clk->count()) c.curriculum.factor = f->cl.factor;
-      if (clz->count()) c.curriculum.damping = f->cl.damping;
-      if (cla->count()) c.curriculum.adaptive = true;
-      if (clmin->count()) c.curriculum.adaptive_params.min_step = f->cl.adaptive_params.min_step;
-      if (clmax->count()) c.curriculum.adaptive_params.max_step = f->cl.adaptive_params.max_step;
-      if (clfl->count()) c.curriculum.adaptive_params.floor = f->cl.adaptive_params.floor;
-      reject_ignored_curriculum_flags(c.curriculum, cld, {clf, clk}, {clmin, clmax, clfl}, {clz, cla});
-      if (dir.empty()) dir = fmt::format("runs/{}link_seed{}", c.model.links, c.seed);
-      TrainOptions opt;
-      opt.quiet = f->quiet;
-      train(c, dir, !f->resume.empty(), opt);
-      return 0;
-    };
-  });
+  app->callback([f, app, &run] { run = [f, app] { return run_train(*f, *app); }; });
 }
 
 }  // namespace nlinkrl::cli
