@@ -6,8 +6,12 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 "$root/tools/setup.sh"
+start=$SECONDS
 "$root/tools/build.sh"
+echo "test.sh: build took $((SECONDS - start)) s"
+start=$SECONDS
 (cd "${NLINKRL_BUILD_DIR:-$root/build}" && ctest --output-on-failure -j "$(nproc)" --timeout 900)
+echo "test.sh: tests took $((SECONDS - start)) s"
 [ "${NLINKRL_SANITIZERS:-0}" = 1 ] || exit 0
 "$root/tools/sanitize.sh"
 "$root/tools/fuzz.sh"
