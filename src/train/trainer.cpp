@@ -63,45 +63,47 @@ bool finished_run(const std::string& run_dir) {
   return j.is_object() && j.value("success", false) == true;
 }
 
+// The cells of the last progress row that records an evaluation (its eval_pass column, 14, is
+// set); empty when no row does.
+std::vector<std::string> last_evaluated_row(const std::vector<std::string>& rows) {
+  for (auto r = rows.rbegin(); r != rows.rend(); ++r) {
+    std::vector<std::string> cells;
+    std::stringstream s(*r);
+    std::string cell;
+    while (std::getline(s, cell, ',')) cells.push_back(cell);
+    if (cells.size() >= 15 && !cells[14].empty()) return cells;
+  }
+  return {};
+}
+
+int row_int(const std::vector<std::string>& cells, int column) {
+  try {
+    return std::stoi(cells[column]);
+  } catch (const std::exception&) {
+    std::string row;
+    for (const auto& c : cells) row += (row.empty() ? "" : ",") + c;
+    throw UserError(fmt::format("progress.csv row '{}' is damaged", row));
+  }
+}
+
 // The last evaluation recorded in progress rows (eval_tests, eval_passed, eval_pass columns;
 // eval_passed empty when it stopped early), so a resumed run reports what an uninterrupted one
 // does even when it evaluates no more.
 EvalResult last_evaluation(const std::vector<std::string>& rows) {
   EvalResult e;
-  for (auto r = rows.rbegin(); r != rows.rend(); ++r) {
-    std::vector<std::string> cells;
-    std::stringstream s(*r);
-    std::string cell;
-    while (std::getline(s, cell, ',')) cells.push_back(cell);
-    if (cells.size() < 15 || cells[14].empty()) continue;
-    try {
-      e.tests = std::stoi(cells[12]);
-      e.stopped_early = cells[13].empty();
-      e.passed = e.stopped_early ? 0 : std::stoi(cells[13]);
-    } catch (const std::exception&) {
-      throw UserError(fmt::format("progress.csv row '{}' is damaged", *r));
-    }
-    e.pass = cells[14] == "1";
-    break;
-  }
+  const auto cells = last_evaluated_row(rows);
+  if (cells.empty()) return e;
+  e.tests = row_int(cells, 12);
+  e.stopped_early = cells[13].empty();
+  e.passed = e.stopped_early ? 0 : row_int(cells, 13);
+  e.pass = cells[14] == "1";
   return e;
 }
 
 // The rollout of the last evaluation in progress rows (0: none), for the "every" trigger.
 int last_evaluated_rollout(const std::vector<std::string>& rows) {
-  for (auto r = rows.rbegin(); r != rows.rend(); ++r) {
-    std::vector<std::string> cells;
-    std::stringstream s(*r);
-    std::string cell;
-    while (std::getline(s, cell, ',')) cells.push_back(cell);
-    if (cells.size() < 15 || cells[14].empty()) continue;
-    try {
-      return std::stoi(cells[0]);
-    } catch (const std::exception&) {
-      throw UserError(fmt::format("progress.csv row '{}' is damaged", *r));
-    }
-  }
-  return 0;
+  const auto cells = last_evaluated_row(rows);
+  return cells.empty() ? 0 : row_int(cells, 0);
 }
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
