@@ -23,6 +23,7 @@
 #include "nlinkrl/rl/reward_scaler.hpp"
 #include "nlinkrl/rl/running_mean_std.hpp"
 #include "nlinkrl/train/trainer.hpp"
+#include "progress_rows.hpp"
 #include "temp_dir.hpp"
 
 using namespace nlinkrl;
@@ -31,20 +32,10 @@ namespace {
 
 std::string fresh_dir(const std::string& name) { return test::fresh_dir("norm", name, false); }
 
-// progress.csv rows split into cells, without the two wall-clock columns.
+// progress.csv's rows (no header) split into cells, without the two wall-clock columns.
 std::vector<std::vector<std::string>> rows_of(const std::string& dir) {
-  std::ifstream in(dir + "/progress.csv");
-  std::vector<std::vector<std::string>> rows;
-  std::string line;
-  std::getline(in, line);  // header
-  while (std::getline(in, line)) {
-    std::vector<std::string> cells;
-    std::stringstream s(line);
-    std::string cell;
-    while (std::getline(s, cell, ',')) cells.push_back(cell);
-    cells.resize(cells.size() - 2);
-    rows.push_back(cells);
-  }
+  auto rows = test::progress_cells(dir);
+  if (!rows.empty()) rows.erase(rows.begin());  // the header
   return rows;
 }
 

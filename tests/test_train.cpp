@@ -11,6 +11,7 @@
 #include "nlinkrl/io/policy_file.hpp"
 #include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/train/trainer.hpp"
+#include "progress_rows.hpp"
 #include "temp_dir.hpp"
 
 using namespace nlinkrl;
@@ -20,17 +21,10 @@ namespace {
 
 std::string fresh_dir(const std::string& name) { return test::fresh_dir("train", name, false); }
 
-// progress.csv without the wall-clock columns (wall_s, steps_per_s).
+// progress.csv without the wall-clock columns (wall_s, steps_per_s), a row per string.
 std::vector<std::string> deterministic_rows(const std::string& dir) {
-  std::ifstream in(dir + "/progress.csv");
   std::vector<std::string> rows;
-  std::string line;
-  while (std::getline(in, line)) {
-    std::vector<std::string> cells;
-    std::stringstream s(line);
-    std::string cell;
-    while (std::getline(s, cell, ',')) cells.push_back(cell);
-    cells.resize(cells.size() - 2);
+  for (const auto& cells : test::progress_cells(dir)) {
     std::string joined;
     for (const auto& c : cells) joined += c + ",";
     rows.push_back(joined);

@@ -159,7 +159,7 @@ class TrainingRun {
         rng_shuffle_(random_stream(config.seed, 2)),
         checkpoints_(run_dir_, config.keep_checkpoints),
         protocol_(protocol_of(config, model_)),
-        live_(policy_, f_max_, obs_norm_ ? &*obs_norm_ : nullptr),
+        live_(policy_, f_max_, normalizer()),
         episode_starts_(K_, 1),
         dones_(K_),
         obs_(D_, K_),
@@ -225,8 +225,9 @@ class TrainingRun {
 
   double wall() const { return wall_before_ + seconds_since(t_start_); }
 
+  const ObsNormalizer* normalizer() const { return obs_norm_ ? &*obs_norm_ : nullptr; }
   // The policy file's module: raw states in, newtons out, the normaliser (frozen) folded in.
-  torch::jit::Module exported_actor() const { return actor_module(policy_, f_max_, obs_norm_ ? &*obs_norm_ : nullptr); }
+  torch::jit::Module exported_actor() const { return actor_module(policy_, f_max_, normalizer()); }
 
   // The observations the envs now show, counted by the normaliser (SB3: every observation a
   // step or reset returns, before it is normalised).
