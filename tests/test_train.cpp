@@ -1,7 +1,9 @@
 // Whole trainings: learning is checked by its outcome (the evaluation protocol passes) and
 // a stopped-and-resumed run must equal an uninterrupted one.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include <catch2/catch.hpp>
@@ -10,6 +12,7 @@
 #include "nlinkrl/io/checkpoint_manager.hpp"
 #include "nlinkrl/io/policy_file.hpp"
 #include "nlinkrl/util/threads.hpp"
+#include "nlinkrl/train/eval_seeds.hpp"
 #include "nlinkrl/train/trainer.hpp"
 #include "progress_rows.hpp"
 #include "temp_dir.hpp"
@@ -109,4 +112,62 @@ TEST_CASE("a run records its test-error criterion in config.toml, summary.json a
     }
     CHECK(checkpoints >= 1);  // the loop above checked something
   }
+}
+
+// eval.confirm_sets: 2 links, seed 1 passes its first evaluation at 61 440 timesteps with a
+// policy that fails a fresh set (found by running seeds 0-1; the guard below re-checks it).
+TEST_CASE("eval.confirm_sets: a pass stops the run only if it also passes fresh confirmation sets",
+          "[train][confirm]") {
+  use_threads(1);
+  TrainConfig c = TrainConfig::defaults(2);
+  c.seed = 1;
+  c.eval.reeval_sets = 0;
+  const std::string plain_dir = fresh_dir("confirm-plain");
+  const auto plain = train(c, plain_dir, false, {true});
+  REQUIRE(plain.success);
+  const int k = 3;
+  const int i = plain.evaluations - 1;  // the evaluation that passed
+
+  // Judged apart from the trainer: the plain run's policy on the confirmation sets of its
+  // passing evaluation. The case only tests something if one of them fails.
+  auto passes_sets = [&](const std::string& dir, int evaluation) {
+    const auto loaded = load_policy(dir + "/policy.pt");
+    TorchScriptController controller(loaded.module);
+    const PendulumModel model = model_from_meta(loaded.meta);
+    const EvalProtocol protocol = EvalProtocol::from_task(model.task());
+    std::vector<bool> pass{evaluate(model, controller, protocol, eval_seed(c.seed, evaluation)).pass};
+    for (int j = 0; j < k; ++j) pass.push_back(evaluate(model, controller, protocol, confirm_seed(c.seed, evaluation, j)).pass);
+    return pass;
+  };
+  const auto plain_sets = passes_sets(plain_dir, i);
+  REQUIRE(plain_sets[0]);  // the evaluation the trainer recorded as passed
+  REQUIRE(std::count(plain_sets.begin() + 1, plain_sets.end(), false) >= 1);
+
+  c.eval.confirm_sets = k;
+  const std::string dir = fresh_dir("confirm-3");
+  const auto confirmed = train(c, dir, false, {true});
+  // The same training up to the rejected pass: confirmation draws from no training stream.
+  const auto a = deterministic_rows(plain_dir), b = deterministic_rows(dir);
+  REQUIRE(b.size() > a.size());
+  CHECK(std::equal(a.begin(), a.end() - 1, b.begin()));
+  const auto cells = test::progress_cells(dir);
+  CHECK(cells.at(a.size() - 1).at(14) == "0");  // that rollout's evaluation is recorded as failed
+  if (confirmed.success) {
+    const auto sets = passes_sets(dir, confirmed.evaluations - 1);
+    CHECK(std::count(sets.begin(), sets.end(), true) == k + 1);
+  }
+  c.eval.confirm_sets = -1;
+  CHECK_THROWS_WITH(c.validate(), Catch::Contains("eval.confirm_sets must be in 0..100, got -1"));
+}
+
+TEST_CASE("the three families of evaluation seeds do not meet", "[train][confirm]") {
+  std::set<std::uint64_t> seen;
+  std::size_t n = 0;
+  for (std::uint64_t seed : {0ULL, 1ULL, 2ULL, 1000ULL}) {
+    for (int i = 0; i < 2000; ++i, ++n) seen.insert(eval_seed(seed, i));
+    for (int set = 0; set < 100; ++set, ++n) seen.insert(reeval_seed(seed, set));
+    for (int i = 0; i < 200; ++i)
+      for (int j = 0; j < 5; ++j, ++n) seen.insert(confirm_seed(seed, i, j));
+  }
+  CHECK(seen.size() == n);
 }

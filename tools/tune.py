@@ -391,6 +391,8 @@ def cmd_run(args):
     study = open_study(optuna, journal, args.study, sampler)
     check_settings(study, journal, {"links": args.links, "seeds": seeds, "max_steps": args.max_steps, "fixed": fixed})
     fail_stale(optuna, study)
+    if args.enqueue:
+        enqueue_start(study, args.enqueue, space)
 
     def on_term(signum, frame):
         raise Interrupted()
@@ -511,6 +513,34 @@ def cmd_run(args):
 
 # ---------------------------------------------------------------- best, trials
 
+def enqueue_start(study, path, space):
+    """Queue a known config (a TOML fragment, e.g. a preset) as the next trial: its values for
+    the space's keys, each inside its distribution. Once per study (skip_if_exists)."""
+    try:
+        with open(path, "rb") as f:
+            doc = tomllib.load(f)
+    except OSError as e:
+        raise TuneError(f"cannot read --enqueue {path}: {e.strerror}")
+    except tomllib.TOMLDecodeError as e:
+        raise TuneError(f"--enqueue {path}: {e}")
+    params = {}
+    for section, table in doc.items():
+        if not isinstance(table, dict):
+            raise TuneError(f"--enqueue {path}: '{section}' must be a table of keys")
+        for key, value in table.items():
+            name = f"{section}.{key}"
+            if name not in space:
+                raise TuneError(f"--enqueue {path}: {name} is not a key of the search space")
+            try:
+                inside = space[name]._contains(space[name].to_internal_repr(value))
+            except (ValueError, TypeError):  # a categorical's unknown choice
+                inside = False
+            if not inside:
+                raise TuneError(f"--enqueue {path}: {name} = {value!r} is outside its range in the search space")
+            params[name] = value
+    study.enqueue_trial(params, user_attrs={"enqueued_from": str(path)}, skip_if_exists=True)
+
+
 def study_for_reading(args):
     optuna = import_optuna()
     p = Path(args.study_dir)
@@ -578,6 +608,8 @@ def main(argv=None):
     r.add_argument("--nlinkrl", default=str(DEFAULT_NLINKRL), help="the nlinkrl binary (default build/nlinkrl)")
     r.add_argument("--sampler-seed", type=int, help="TPE sampler seed (default: random; give each process its own)")
     r.add_argument("--max-failures", type=int, default=5, help="stop after this many failed trials in a row (default 5)")
+    r.add_argument("--enqueue", metavar="TOML",
+                   help="queue this config's values (keys of the space) as the next trial, once per study")
     r.add_argument("--keep-checkpoints", action="store_true", help="keep each training's checkpoints/ (default: removed)")
     for name, helptext in (("best", "print the best trial's values as a config TOML (presets/robust.toml)"),
                            ("trials", "print every trial as CSV: state, score and its parts, parameters")):

@@ -19,7 +19,7 @@ struct TrainFlags {
   std::uint64_t seed = 0;
   std::string out, action, config_file, preset, resume, test_error, time_limit;
   std::string normalize_obs, normalize_reward, eval_trigger;
-  int eval_every = 1;
+  int eval_every = 1, confirm_sets = 0;
   long max_steps = 0;
   int copies = 1, threads = 1;
   CurriculumConfig cl;
@@ -89,6 +89,7 @@ void apply_flags(TrainConfig& c, const TrainFlags& f, const CLI::App& app) {
   if (given("--normalize-reward")) c.ppo.normalize_reward = f.normalize_reward == "on";
   if (given("--eval-trigger")) c.eval.trigger = f.eval_trigger;
   if (given("--eval-every")) c.eval.trigger_every = f.eval_every;
+  if (given("--confirm-sets")) c.eval.confirm_sets = f.confirm_sets;
   CurriculumConfig& cl = c.curriculum;
   if (given("--cl-values")) cl.values = f.cl.values;
   if (given("--cl-schedule")) cl.schedule = f.cl.schedule;
@@ -157,6 +158,9 @@ void add_train(CLI::App& root, Runner& run) {
                   "every: when reward > lambda_r, every --eval-every rollouts")
       ->check(CLI::IsMember({"gate", "every"}));
   app->add_option("--eval-every", f->eval_every, "rollouts between evaluations of --eval-trigger every (1)");
+  app->add_option("--confirm-sets", f->confirm_sets,
+                  "a passed evaluation stops the run only if it also passes this many sets of fresh "
+                  "initial states (0: the paper, default)");
   app->add_option("--resume", f->resume, "continue the run in this directory from its last checkpoint")
       ->check(CLI::ExistingDirectory);
   add_model_options(*app, f->model, false);

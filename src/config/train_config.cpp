@@ -59,6 +59,7 @@ std::vector<Field> fields(TrainConfig& c) {
       {"eval", "blowup", &c.eval.blowup},
       {"eval", "test_error", &c.eval.test_error},
       {"eval", "reeval_sets", &c.eval.reeval_sets},
+      {"eval", "confirm_sets", &c.eval.confirm_sets},
       {"eval", "trigger", &c.eval.trigger},
       {"eval", "trigger_every", &c.eval.trigger_every},
       {"curriculum", "values", &c.curriculum.values},
@@ -269,6 +270,8 @@ void TrainConfig::validate() const {
   require(eval.blowup > 0, fmt::format("eval.blowup must be > 0, got {}", eval.blowup));
   require(eval.reeval_sets >= 0 && eval.reeval_sets <= 1000,
           fmt::format("eval.reeval_sets must be in 0..1000, got {}", eval.reeval_sets));
+  require(eval.confirm_sets >= 0 && eval.confirm_sets <= 100,
+          fmt::format("eval.confirm_sets must be in 0..100, got {}", eval.confirm_sets));
   test_error();  // positions or state
   require(eval.trigger == "gate" || eval.trigger == "every",
           fmt::format("eval.trigger must be gate or every, got '{}'", eval.trigger));

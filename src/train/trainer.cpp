@@ -28,6 +28,7 @@
 #include "nlinkrl/rl/obs_normalizer.hpp"
 #include "nlinkrl/rl/ppo.hpp"
 #include "nlinkrl/rl/reward_scaler.hpp"
+#include "nlinkrl/train/eval_seeds.hpp"
 #include "nlinkrl/train/progress_row.hpp"
 #include "nlinkrl/rl/rollout_buffer.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
@@ -109,10 +110,6 @@ int last_evaluated_rollout(const std::vector<std::string>& rows) {
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
-
-// Evaluation i of a run gets its own initial states; re-evaluation sets are disjoint from them.
-std::uint64_t eval_seed(std::uint64_t seed, int i) { return seed * 1000003ULL + 17ULL * i + 1; }
-std::uint64_t reeval_seed(std::uint64_t seed, int set) { return seed * 1000003ULL + 999983ULL * (set + 1) + 7; }
 
 }  // namespace
 
@@ -331,7 +328,18 @@ class TrainingRun {
     EvalProtocol gate = protocol_;
     gate.stop_early = true;  // the run only needs to know whether it passes
     const auto t_eval = std::chrono::steady_clock::now();
-    last_eval_ = evaluate(model_, live_, gate, eval_seed(config_.seed, loop_.evaluations++));
+    const int i = loop_.evaluations++;
+    last_eval_ = evaluate(model_, live_, gate, eval_seed(config_.seed, i));
+    confirm_failed_ = 0;
+    // eval.confirm_sets: a pass stands only if it holds on further fresh states; the first
+    // set that fails is the evaluation's result (what the row and summary report).
+    for (int j = 0; last_eval_.pass && j < config_.eval.confirm_sets; ++j) {
+      EvalResult confirm = evaluate(model_, live_, gate, confirm_seed(config_.seed, i, j));
+      if (!confirm.pass) {
+        last_eval_ = std::move(confirm);
+        confirm_failed_ = j + 1;
+      }
+    }
     eval_s_ += seconds_since(t_eval);
     loop_.success = last_eval_.pass;
     return true;
@@ -374,9 +382,15 @@ class TrainingRun {
     if (options_.quiet) return;
     std::string eval_text;
     if (evaluated)
-      eval_text = last_eval_.pass ? fmt::format(" | eval PASS {}/{}", last_eval_.passed, last_eval_.tests)
-                                  : fmt::format(" | eval fail ({} of {} failed{})", last_eval_.failed,
-                                                last_eval_.tests, last_eval_.stopped_early ? ", stopped early" : "");
+      eval_text = last_eval_.pass
+                      ? fmt::format(" | eval PASS {}/{}{}", last_eval_.passed, last_eval_.tests,
+                                    config_.eval.confirm_sets > 0
+                                        ? fmt::format(" and {} confirmation sets", config_.eval.confirm_sets)
+                                        : "")
+                      : fmt::format(" | eval fail ({}{} of {} failed{})",
+                                    confirm_failed_ > 0 ? fmt::format("confirmation set {}: ", confirm_failed_) : "",
+                                    last_eval_.failed, last_eval_.tests,
+                                    last_eval_.stopped_early ? ", stopped early" : "");
     fmt::print("t {:>7} | reward {:.3f} | loss {:.4g} (pg {:.3g} vf {:.3g}) | std {:.3f}{} | {:.0f} steps/s{}\n",
                loop_.timesteps, mean_reward, losses.loss, losses.policy_loss, losses.value_loss, row.policy_std,
                curriculum_ ? fmt::format(" | cl {:.3f}", row.cl_level) : "", rate, eval_text);
@@ -563,6 +577,7 @@ class TrainingRun {
   std::vector<std::uint8_t> episode_starts_, dones_;
   std::vector<std::string> progress_rows_;
   EvalResult last_eval_;
+  int confirm_failed_ = 0;  // 1-based confirmation set that failed the last evaluation; 0 none
   SpringDampers springs_;
   bool springs_off_ = false;  // the curriculum has finished and handed over its zeros
   RolloutScore score_;        // the adaptive curriculum's input: early terminations count as 0

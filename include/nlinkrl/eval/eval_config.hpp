@@ -16,6 +16,10 @@ struct EvalConfig {
   double blowup = EvalProtocol{}.blowup;   // ||[q, qdot]||_inf above this fails a test at once
   std::string test_error = "positions";  // e over positions (paper) or "state" (before 2026-12-16)
   int reeval_sets = 3;            // fresh sets of initial states for the final policy
+  // A passed evaluation must also pass this many further sets of fresh initial states
+  // before the run stops (0: the paper, one pass is success). Their states are drawn apart
+  // from the evaluation's and the final re-evaluation's, so reeval stays unseen.
+  int confirm_sets = 0;
   // When to evaluate: "gate" (paper: reward > lambda_r and loss < lambda_l) or "every"
   // (reward > lambda_r, at most once per trigger_every rollouts; no loss condition).
   std::string trigger = "gate";
