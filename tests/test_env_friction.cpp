@@ -108,7 +108,7 @@ TEST_CASE("the empty friction zone depends on the smoothing eps", "[friction][lq
     f.friction_eps = eps;
     const PendulumModel model(f);
     LinearController c(plain.K, model.task().force_max);
-    EvalProtocol p = EvalProtocol::from_task(model.task());
+    EvalProtocol p = EvalProtocol::of(model);
     p.n_test = 10;
     const EvalResult r = evaluate(model, c, p, 12345);
     double worst = 0;

@@ -141,7 +141,7 @@ TEST_CASE("zone fractions are the same on the fast and the TorchScript path", "[
   spec.axis[1] = {"phi2", state_index(model, "phi2"), -0.3, 0.3, 4};
   spec.tests_per_cell = 5;
   spec.seed = 3;
-  spec.protocol = EvalProtocol::from_task(model.task());
+  spec.protocol = EvalProtocol::of(model);
   spec.batch = 32;
   auto a0 = make_policy_controller(p, ForwardPath::kFast), a1 = make_policy_controller(p, ForwardPath::kFast);
   auto t0 = make_policy_controller(p, ForwardPath::kTorchScript),

@@ -7,6 +7,7 @@
 #include <catch2/catch.hpp>
 
 #include "nlinkrl/config/train_config.hpp"
+#include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/io/policy_file.hpp"
 #include "nlinkrl/rl/actor_controller.hpp"
 #include "nlinkrl/rl/actor_export.hpp"
@@ -238,4 +239,45 @@ TEST_CASE("fuzz regressions: a meta.json of the wrong shape is a one-line UserEr
     ++inputs;
   }
   CHECK(inputs >= 3);
+}
+
+// The task table's two sizes are not the model's: n_learn is the training's budget, n_test the
+// evaluation protocol's; config files keep them under [task], as the paper's rows do.
+TEST_CASE("n_learn belongs to the training config, n_test to the evaluation protocol", "[io][config]") {
+  const std::string dir = temp_dir("sizes");
+  for (int links : {1, 2, 3, 4}) {
+    INFO(links << " links");
+    const TrainConfig d = TrainConfig::defaults(links);
+    CHECK(d.n_learn == (links == 1 ? 80000 : links == 2 ? 150000 : 350000));  // DESIGN's task table
+    CHECK(d.eval.n_test == (links < 3 ? 50 : 70));
+    CHECK(d.budget() == d.n_learn);
+    ModelOptions o;
+    o.links = links;
+    CHECK(EvalProtocol::of(PendulumModel(o)).n_test == d.eval.n_test);
+  }
+  const TrainConfig c = TrainConfig::from_toml_file(
+      write_text(dir + "/sizes.toml", "[model]\nlinks = 3\n[task]\nn_learn = 1234567\nn_test = 9\n"));
+  CHECK(c.n_learn == 1234567);
+  CHECK(c.budget() == 1234567);
+  CHECK(c.eval.n_test == 9);
+  CHECK(TrainConfig::from_toml_file(write_text(dir + "/resolved.toml", c.to_toml())).to_toml() == c.to_toml());
+  auto error_of = [&](const std::string& text) {
+    return one_line([&] { TrainConfig::from_toml_file(write_text(dir + "/bad.toml", text)); });
+  };
+  CHECK(error_of("[task]\nn_learn = 0\n") == "task.n_learn must be in 1..10^12, got 0");
+  CHECK(error_of("[task]\nn_test = 0\n") == "task.n_test must be in 1..1000000, got 0");
+  CHECK_THAT(error_of("[task]\nn_test = 4294967346\n"), Catch::Contains("out of range"));
+
+  // A policy file records the n_test it was judged by; eval's default follows it; a file
+  // without one gets the paper's for its N.
+  ModelOptions three;
+  three.links = 3;
+  const PendulumModel model(three);
+  CHECK(n_test_from_meta(policy_meta(model, "ppo", "continuous", 9)) == 9);
+  auto meta = policy_meta(model, "ppo", "continuous");
+  CHECK(n_test_from_meta(meta) == 70);
+  meta["task"].erase("n_test");
+  CHECK(n_test_from_meta(meta) == 70);
+  meta["task"]["n_test"] = 0;
+  CHECK(one_line([&] { n_test_from_meta(meta); }) == "policy metadata task.n_test = 0 is not in 1..1000000");
 }

@@ -45,7 +45,7 @@ TEST_CASE("LQR closed loop is stable and passes the 2.3 test for N = 1, 2, 3", "
 
     // The exported TorchScript file on the nonlinear model, x_init = 0.05.
     TorchScriptController c(lqr_module(d.K, model.task().force_max));
-    EvalProtocol p = EvalProtocol::from_task(model.task());
+    EvalProtocol p = EvalProtocol::of(model);
     p.n_test = 20;
     p.x_init = 0.05;
     const EvalResult r = evaluate(model, c, p, 4242 + n);

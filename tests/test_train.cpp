@@ -8,6 +8,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "cli_run.hpp"
 #include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/io/checkpoint_manager.hpp"
 #include "nlinkrl/io/policy_file.hpp"
@@ -85,7 +86,7 @@ TEST_CASE("1-link continuous PPO learns to pass the paper's evaluation", "[train
   const auto loaded = load_policy(dir + "/policy.pt");
   TorchScriptController controller(loaded.module);
   const PendulumModel model = model_from_meta(loaded.meta);
-  const EvalResult r = evaluate(model, controller, EvalProtocol::from_task(model.task()), 4242);
+  const EvalResult r = evaluate(model, controller, EvalProtocol::of(model), 4242);
   INFO("fresh evaluation passed " << r.passed << "/" << r.tests);
   CHECK(r.passed >= r.tests - 1);
 }
@@ -134,7 +135,7 @@ TEST_CASE("eval.confirm_sets: a pass stops the run only if it also passes fresh 
     const auto loaded = load_policy(dir + "/policy.pt");
     TorchScriptController controller(loaded.module);
     const PendulumModel model = model_from_meta(loaded.meta);
-    const EvalProtocol protocol = EvalProtocol::from_task(model.task());
+    const EvalProtocol protocol = EvalProtocol::of(model);
     std::vector<bool> pass{evaluate(model, controller, protocol, eval_seed(c.seed, evaluation)).pass};
     for (int j = 0; j < k; ++j) pass.push_back(evaluate(model, controller, protocol, confirm_seed(c.seed, evaluation, j)).pass);
     return pass;
@@ -170,4 +171,24 @@ TEST_CASE("the three families of evaluation seeds do not meet", "[train][confirm
       for (int j = 0; j < 5; ++j, ++n) seen.insert(confirm_seed(seed, i, j));
   }
   CHECK(seen.size() == n);
+}
+
+TEST_CASE("a run's n_test is its protocol's: summary, policy file and eval's default follow it",
+          "[train][config]") {
+  use_threads(1);
+  TrainConfig c = small_config();
+  c.max_steps = 2560;
+  c.eval.n_test = 7;
+  c.eval.reward_threshold = -1.0;  // every rollout is above lambda_r ...
+  c.eval.trigger = "every";        // ... and evaluated, so the summary reports an evaluation
+  const std::string dir = fresh_dir("n-test-7");
+  const auto summary = train(c, dir, false, {true});
+  REQUIRE(summary.evaluations >= 1);
+  CHECK(summary.eval_tests == 7);
+  const auto meta = load_policy(dir + "/policy.pt").meta;
+  CHECK(n_test_from_meta(meta) == 7);
+  CHECK(meta.at("task").at("n_learn") == c.n_learn);
+  const auto r = test::run_cli("eval " + dir + "/policy.pt --json");
+  REQUIRE(r.code == 0);
+  CHECK(nlohmann::json::parse(r.out.substr(r.out.find('{'))).at("tests") == 7);
 }

@@ -33,7 +33,7 @@ ZoneSpec small_spec(const PendulumModel& model, const std::string& a, double ha,
   s.axis[1] = {b, state_index(model, b), -hb, hb, ny};
   s.tests_per_cell = tests;
   s.seed = 7;
-  s.protocol = EvalProtocol::from_task(model.task());
+  s.protocol = EvalProtocol::of(model);
   s.batch = 5;  // tiny: slots are refilled and the batch is compacted many times
   return s;
 }

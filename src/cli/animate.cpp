@@ -254,7 +254,7 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
   const fs::path out_dir = fs::absolute(fs::path(f.out)).parent_path();
   if (!fs::is_directory(out_dir)) throw UserError(fmt::format("--out: directory '{}' does not exist", out_dir.string()));
 
-  EvalProtocol protocol = EvalProtocol::from_task(task);
+  EvalProtocol protocol = EvalProtocol::of(model);
   protocol.n_eval = steps;
   protocol.test_error = loaded ? policy_test_error(loaded->meta, f.test_error, app)
                                : (app.count("--test-error") ? parse_test_error(f.test_error, "--test-error")

@@ -99,7 +99,7 @@ void bench_evaluation(benchmark::State& st, int links) {
   const PendulumModel model = model_of(links);
   ActorCritic policy(model.state_dim(), 64, false, 0.0, 1);
   ActorController controller(policy, model.task().force_max);
-  const EvalProtocol p = EvalProtocol::from_task(model.task());
+  const EvalProtocol p = EvalProtocol::of(model);
   for (auto _ : st) benchmark::DoNotOptimize(evaluate(model, controller, p, 7).passed);
   st.counters["s_per_evaluation"] = benchmark::Counter(static_cast<double>(st.iterations()),
                                                        benchmark::Counter::kIsRate | benchmark::Counter::kInvert);

@@ -36,6 +36,7 @@ ModelOptions model_options_with_flags(ModelOptions from_policy, const ModelOptio
 struct PolicySystem {
   ModelOptions model;
   TaskParams task;
+  int n_test;  // the policy's recorded tests per evaluation
 };
 PolicySystem policy_system(const nlohmann::json& meta, const ModelOptions& flags, const CLI::App& app);
 // UserError for a model flag the resolved model would not read (--friction-law or

@@ -30,15 +30,14 @@ struct EvalFlags {
 int run_eval(const EvalFlags& f, const CLI::App& app) {
   use_threads(1);
   LoadedPolicy loaded = load_policy(f.policy);
-  auto [mo, task] = policy_system(loaded.meta, f.model, app);
+  auto [mo, task, n_test] = policy_system(loaded.meta, f.model, app);
   if (app.count("--max-test-error")) task.max_test_error = f.max_test_error;
   if (app.count("--x-init")) task.x_init = f.x_init;
-  if (app.count("--tests")) task.n_test = f.tests;
+  if (app.count("--tests")) n_test = f.tests;
   // Caps: the tests' states and errors are held in memory, and each test runs n_eval steps.
-  if (task.n_test < 1 || task.n_test > 1000000)
-    throw UserError(fmt::format("--tests must be in 1..1000000, got {}", task.n_test));
-  if (app.count("--required") && (f.required < 1 || f.required > task.n_test))
-    throw UserError(fmt::format("--required must be in 1..{} (the number of tests), got {}", task.n_test, f.required));
+  if (n_test < 1 || n_test > 1000000) throw UserError(fmt::format("--tests must be in 1..1000000, got {}", n_test));
+  if (app.count("--required") && (f.required < 1 || f.required > n_test))
+    throw UserError(fmt::format("--required must be in 1..{} (the number of tests), got {}", n_test, f.required));
   if (f.n_eval < 4 || f.n_eval > 10000000)
     throw UserError(fmt::format("--n-eval must be in 4..10000000 steps, got {}", f.n_eval));
   if (f.dump_count < 1 || f.dump_count > 1000000)
@@ -66,7 +65,8 @@ int run_eval(const EvalFlags& f, const CLI::App& app) {
     write_file_atomic(f.dump_actions, csv);
   }
 
-  EvalProtocol p = EvalProtocol::from_task(task);
+  EvalProtocol p = EvalProtocol::of(model);
+  p.n_test = n_test;
   p.n_eval = f.n_eval;
   p.required = f.required;
   if (p.required > p.n_test) throw UserError(fmt::format("--required ({}) exceeds --tests ({})", p.required, p.n_test));

@@ -43,7 +43,7 @@ int run_lqr(const LqrFlags& f, const CLI::App& app) {
   if (f.check) {
     LoadedPolicy p = load_policy(f.out);
     TorchScriptController c(p.module);
-    EvalProtocol protocol = EvalProtocol::from_task(model.task());
+    EvalProtocol protocol = EvalProtocol::of(model);
     protocol.test_error = criterion;
     const EvalResult r = evaluate(model, c, protocol, 12345);
     fmt::print("  evaluation (seed 12345): passed {}/{}: {}\n", r.passed, r.tests, r.pass ? "PASS" : "FAIL");

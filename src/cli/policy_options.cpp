@@ -26,7 +26,8 @@ TestError policy_test_error(const nlohmann::json& meta, const std::string& flag,
 }
 
 PolicySystem policy_system(const nlohmann::json& meta, const ModelOptions& flags, const CLI::App& app) {
-  return {model_options_with_flags(model_options_from_meta(meta), flags, app), task_from_meta(meta)};
+  return {model_options_with_flags(model_options_from_meta(meta), flags, app), task_from_meta(meta),
+          n_test_from_meta(meta)};
 }
 
 }  // namespace nlinkrl::cli

@@ -165,7 +165,7 @@ ZoneSpec zone_spec(const ZoneFlags& f, const PendulumModel& model, const std::pa
   }
   spec.tests_per_cell = f.tests_per_cell;
   spec.seed = f.seed;
-  spec.protocol = EvalProtocol::from_task(model.task());
+  spec.protocol = EvalProtocol::of(model);
   spec.protocol.n_eval = f.n_eval;
   spec.batch = f.batch;
   validate_zone(model, spec);
@@ -209,9 +209,9 @@ ZoneControllers zone_controllers(const LoadedPolicy& loaded, const ZoneFlags& f)
 int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
   use_threads(1);
   LoadedPolicy loaded = load_policy(f.policy);
-  auto [mo, task] = policy_system(loaded.meta, f.model, app);
-  if (app.count("--x-init")) task.x_init = f.x_init;
-  const PendulumModel model(mo, task);
+  PolicySystem system = policy_system(loaded.meta, f.model, app);  // its n_test: a cell has --tests-per-cell
+  if (app.count("--x-init")) system.task.x_init = f.x_init;
+  const PendulumModel model(system.model, system.task);
   check_sizes(f);
   const auto ranges = parse_ranges(f.ranges, model);
   const auto maps = zone_maps(f, model, ranges);

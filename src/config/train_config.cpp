@@ -34,6 +34,9 @@ std::vector<Field> fields(TrainConfig& c) {
   visit_task_fields(c.task, [&](const char* key, auto& v, bool in_config, bool) {
     if (in_config) out.push_back({"task", key, &v});
   });
+  // The task table's two sizes, kept under [task] as the paper's rows have them.
+  out.push_back({"task", "n_learn", &c.n_learn});
+  out.push_back({"task", "n_test", &c.eval.n_test});
   std::vector<Field> rest{
       {"ppo", "learning_rate", &c.ppo.learning_rate},
       {"ppo", "n_steps", &c.ppo.n_steps},
@@ -199,8 +202,12 @@ TrainConfig TrainConfig::defaults(int links) {
   TrainConfig c;
   c.model.links = links;
   c.task = PendulumModel::default_task(links);
+  c.n_learn = default_n_learn(links);
+  c.eval.n_test = EvalProtocol::default_n_test(links);
   return c;
 }
+
+long TrainConfig::default_n_learn(int links) { return links == 1 ? 80000 : links == 2 ? 150000 : 350000; }
 
 TrainConfig TrainConfig::from_toml_file(const std::string& path, int links_override) {
   return from_toml_files({path}, links_override);
@@ -264,9 +271,12 @@ void TrainConfig::validate() const {
   require(eval.loss_threshold > 0, fmt::format("eval.loss_threshold must be > 0, got {}", eval.loss_threshold));
   require(eval.n_eval >= 4 && eval.n_eval <= 10000000,
           fmt::format("eval.n_eval must be in 4..10000000, got {}", eval.n_eval));
-  require(task.n_test <= 1000000, fmt::format("task.n_test must be in 1..1000000, got {}", task.n_test));
-  require(eval.required >= 0 && eval.required <= task.n_test,
-          fmt::format("eval.required must be in 0..n_test ({}), got {}", task.n_test, eval.required));
+  require(n_learn >= 1 && n_learn <= 1000000000000L,
+          fmt::format("task.n_learn must be in 1..10^12, got {}", n_learn));
+  require(eval.n_test >= 1 && eval.n_test <= 1000000,
+          fmt::format("task.n_test must be in 1..1000000, got {}", eval.n_test));
+  require(eval.required >= 0 && eval.required <= eval.n_test,
+          fmt::format("eval.required must be in 0..n_test ({}), got {}", eval.n_test, eval.required));
   require(eval.blowup > 0, fmt::format("eval.blowup must be > 0, got {}", eval.blowup));
   require(eval.reeval_sets >= 0 && eval.reeval_sets <= 1000,
           fmt::format("eval.reeval_sets must be in 0..1000, got {}", eval.reeval_sets));

@@ -31,7 +31,6 @@ TaskParams PendulumModel::default_task(int links) {
       t.chi_phi = pi / 10;
       t.max_test_error = 0.5;
       t.w_p = 0.5;
-      t.n_learn = 150000;
       t.max_episode_steps = 1536;
       break;
     case 3:
@@ -40,9 +39,7 @@ TaskParams PendulumModel::default_task(int links) {
       t.chi_phi = 3 * pi / 20;
       t.max_test_error = 0.75;
       t.w_p = 0.8;
-      t.n_learn = 350000;
       t.max_episode_steps = 2048;
-      t.n_test = 70;
       break;
     default:
       // Beyond the paper: continue the table's trend (force and thresholds grow with N).
@@ -51,9 +48,7 @@ TaskParams PendulumModel::default_task(int links) {
       t.chi_phi = links * pi / 20;
       t.max_test_error = 0.25 * links;
       t.w_p = 0.8;
-      t.n_learn = 350000;
       t.max_episode_steps = 2048;
-      t.n_test = 70;
   }
   return t;
 }
@@ -108,10 +103,8 @@ PendulumModel::PendulumModel(const ModelOptions& o, const TaskParams& task)
           fmt::format("max_test_error must be > 0, got {}", task.max_test_error));
   require(std::isfinite(task.w_p) && task.w_p >= 0 && task.w_p <= 1,
           fmt::format("w_p must be in [0, 1], got {}", task.w_p));
-  require(task.n_learn >= 1, fmt::format("n_learn must be >= 1, got {}", task.n_learn));
   require(task.max_episode_steps >= 1,
           fmt::format("max episode length must be >= 1, got {}", task.max_episode_steps));
-  require(task.n_test >= 1 && task.n_test <= 1000000, fmt::format("n_test must be in 1..1000000, got {}", task.n_test));
   require(std::isfinite(task.x_init) && task.x_init >= 0,
           fmt::format("x_init must be >= 0, got {}", task.x_init));
 

@@ -11,13 +11,15 @@
 
 namespace nlinkrl {
 
-EvalProtocol EvalProtocol::from_task(const TaskParams& task) {
+EvalProtocol EvalProtocol::of(const PendulumModel& model) {
   EvalProtocol p;
-  p.n_test = task.n_test;
-  p.x_init = task.x_init;
-  p.max_test_error = task.max_test_error;
+  p.n_test = default_n_test(model.links());
+  p.x_init = model.task().x_init;
+  p.max_test_error = model.task().max_test_error;
   return p;
 }
+
+int EvalProtocol::default_n_test(int links) { return links >= 3 ? 70 : 50; }
 
 EvalResult evaluate(const PendulumModel& model, Controller& controller, const EvalProtocol& protocol,
                     std::uint64_t seed) {

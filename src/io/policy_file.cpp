@@ -13,17 +13,20 @@
 #include <torch/csrc/jit/runtime/graph_executor.h>
 
 #include "nlinkrl/env/model_fields.hpp"
+#include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 
 namespace nlinkrl {
 
-nlohmann::json policy_meta(const PendulumModel& model, const std::string& kind, const std::string& action) {
+nlohmann::json policy_meta(const PendulumModel& model, const std::string& kind, const std::string& action,
+                           int n_test) {
   const auto& o = model.options();
   const bool defaults = o.friction_law == "tanh" && o.integrator == "rk4";
   nlohmann::json fields_model, fields_task;
   visit_model_fields(o, [&](const char* key, const auto& v, bool, bool) { fields_model[key] = v; });
   visit_task_fields(model.task(), [&](const char* key, const auto& v, bool, bool) { fields_task[key] = v; });
+  fields_task["n_test"] = n_test > 0 ? n_test : EvalProtocol::default_n_test(model.links());
   return {
       {"format", kPolicyFormat},
       {"format_version", defaults ? 1 : kPolicyFormatVersion},
@@ -88,6 +91,12 @@ TaskParams task_from_meta(const nlohmann::json& m) {
   TaskParams t;
   visit_task_fields(t, MetaReader{m, "task"});
   return t;
+}
+
+int n_test_from_meta(const nlohmann::json& m) {
+  const int n = field_or<int>(m, "task", "n_test", EvalProtocol::default_n_test(model_options_from_meta(m).links));
+  if (n < 1 || n > 1000000) throw UserError(fmt::format("policy metadata task.n_test = {} is not in 1..1000000", n));
+  return n;
 }
 
 void record_test_error(nlohmann::json& meta, TestError criterion) { meta["test_error"] = test_error_name(criterion); }

@@ -55,8 +55,8 @@ const std::map<std::string, Field>& fields() {
       NLINKRL_FIELD(model, dt, double),             NLINKRL_FIELD(task, force_max, double),
       NLINKRL_FIELD(task, chi_x, double),           NLINKRL_FIELD(task, chi_phi, double),
       NLINKRL_FIELD(task, max_test_error, double),  NLINKRL_FIELD(task, w_p, double),
-      NLINKRL_FIELD(task, max_episode_steps, int),  NLINKRL_FIELD(task, n_test, int),
-      NLINKRL_FIELD(task, x_init, double),          NLINKRL_FIELD(task, time_limit, bool),
+      NLINKRL_FIELD(task, max_episode_steps, int),  NLINKRL_FIELD(task, x_init, double),
+      NLINKRL_FIELD(task, time_limit, bool),
   };
   return table;
 }

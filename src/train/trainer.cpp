@@ -212,7 +212,8 @@ class TrainingRun {
   };
 
   static EvalProtocol protocol_of(const TrainConfig& config, const PendulumModel& model) {
-    EvalProtocol p = EvalProtocol::from_task(model.task());
+    EvalProtocol p = EvalProtocol::of(model);
+    p.n_test = config.eval.n_test;
     p.n_eval = config.eval.n_eval;
     p.required = config.eval.required;
     p.blowup = config.eval.blowup;
@@ -404,7 +405,8 @@ class TrainingRun {
   }
 
   nlohmann::json meta() const {
-    auto m = policy_meta(model_, "ppo", action_name_);
+    auto m = policy_meta(model_, "ppo", action_name_, protocol_.n_test);
+    m["task"]["n_learn"] = config_.n_learn;
     if (obs_norm_) record_obs_normalization(m);
     m["timesteps"] = loop_.timesteps;
     m["seed"] = config_.seed;
@@ -526,7 +528,7 @@ class TrainingRun {
     out.wall_s = wall();
     out.eval_passed = last_eval_.passed;  // 0 if the last evaluation stopped early
     out.eval_stopped_early = last_eval_.stopped_early;
-    out.eval_tests = model_.task().n_test;
+    out.eval_tests = protocol_.n_test;
     out.test_error = config_.test_error();
     out.evaluations = loop_.evaluations;
     out.seed = config_.seed;

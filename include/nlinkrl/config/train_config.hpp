@@ -25,13 +25,17 @@ struct TrainConfig {
   CurriculumConfig curriculum;
   std::string action = "continuous";  // continuous | discrete
   std::uint64_t seed = 0;
-  long max_steps = 0;                 // 0 = task.n_learn
+  long n_learn = 80000;               // the task's training budget [timesteps] ([task] n_learn; per N:
+                                      // default_n_learn)
+  long max_steps = 0;                 // 0 = n_learn
   int copies = 1;                     // environment copies stepped together
   int checkpoint_every = 5;           // rollouts between checkpoints
   int keep_checkpoints = 3;
 
   // Task defaults for model.links, then the TOML file (if any) on top.
   static TrainConfig defaults(int links);
+  // n_learn of DESIGN's task table: 80 000, 150 000, 350 000 from 3 links on.
+  static long default_n_learn(int links);
   static TrainConfig from_toml_file(const std::string& path, int links_override = 0);
   // Layers applied in order over the defaults (a preset, then a config file): a later file's
   // value wins; model.links from the last file that sets it (or links_override).
@@ -42,7 +46,7 @@ struct TrainConfig {
   static std::vector<std::string> keys();  // every settable value as "section.key"
   void validate() const;  // throws UserError naming the bad value
   std::string to_toml() const;  // the resolved config, as written to the run dir
-  long budget() const { return max_steps > 0 ? max_steps : task.n_learn; }
+  long budget() const { return max_steps > 0 ? max_steps : n_learn; }
   int rollout_steps() const { return ppo.n_steps > 0 ? ppo.n_steps : task.max_episode_steps; }
   bool discrete() const { return action == "discrete"; }
   TestError test_error() const { return parse_test_error(eval.test_error, "eval.test_error"); }

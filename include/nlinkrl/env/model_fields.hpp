@@ -34,9 +34,7 @@ void visit_task_fields(Task& t, Visit&& visit) {
   visit("chi_phi", t.chi_phi, true, false);
   visit("max_test_error", t.max_test_error, true, false);
   visit("w_p", t.w_p, true, false);
-  visit("n_learn", t.n_learn, true, false);
   visit("max_episode_steps", t.max_episode_steps, true, false);
-  visit("n_test", t.n_test, true, false);
   visit("x_init", t.x_init, true, false);
   visit("time_limit", t.time_limit, true, true);
 }

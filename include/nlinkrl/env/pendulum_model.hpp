@@ -15,16 +15,16 @@ struct LinkParams {
   double inertia_joint = 0.05;  // I_j about the link's own joint [kg m^2]
 };
 
-// Task definition of DESIGN's table "Task, per number of links" (paper Tables 1-2).
+// Task definition of DESIGN's table "Task, per number of links" (paper Tables 1-2): what the
+// environment needs (forces, thresholds, reward, episodes, resets). The table's two sizes live
+// with their users: n_learn in the training config, n_test in the evaluation protocol.
 struct TaskParams {
   double force_max = 12.0;        // f_cart [N]: forces are limited to [-f_cart, f_cart]
   double chi_x = 1.2;             // chi_x [m]: termination and reward scale of the tip/cart
   double chi_phi = 0.15707963267948966;  // chi_phi [rad]
   double max_test_error = 0.2;    // chi_test
   double w_p = 0.5;               // reward position weight
-  int n_learn = 80000;            // training budget [timesteps]
   int max_episode_steps = 1280;   // = PPO n_steps
-  int n_test = 50;                // tests per evaluation
   double x_init = 0.05;           // reset / test initial states uniform in +-x_init
   bool time_limit = true;         // truncate episodes at max_episode_steps; false: only thresholds end them
 };

@@ -11,6 +11,8 @@ namespace nlinkrl {
 struct EvalConfig {
   double reward_threshold = 0.9;  // lambda_r: rollout mean reward that triggers an evaluation
   double loss_threshold = 0.01;   // lambda_l: last update's loss that triggers an evaluation
+  int n_test = EvalProtocol{}.n_test;    // tests per evaluation (config key [task] n_test; per N:
+                                         // EvalProtocol::default_n_test)
   int n_eval = EvalProtocol{}.n_eval;    // steps per test (100 s)
   int required = EvalProtocol{}.required;  // tests that must pass; 0 = all n_test
   double blowup = EvalProtocol{}.blowup;   // ||[q, qdot]||_inf above this fails a test at once

@@ -16,7 +16,7 @@
 namespace nlinkrl {
 
 struct EvalProtocol {
-  int n_test = TaskParams{}.n_test;  // the task's values: from_task(task)
+  int n_test = 50;                   // tests per evaluation (the paper's 1-link value; of(): per N)
   int n_eval = 5000;                 // 100 s at h = 0.02 s (the paper's test length)
   double x_init = TaskParams{}.x_init;
   double max_test_error = TaskParams{}.max_test_error;  // chi_test
@@ -25,7 +25,10 @@ struct EvalProtocol {
   TestError test_error = TestError::kPositions;  // what e is taken over (the paper: q)
   bool stop_early = false;      // stop as soon as the evaluation can no longer pass
 
-  static EvalProtocol from_task(const TaskParams& task);
+  // The paper's protocol for this system: its task's x_init and chi_test, n_test for its N.
+  static EvalProtocol of(const PendulumModel& model);
+  // n_test of DESIGN's task table: 50 for 1 and 2 links, 70 from 3 on.
+  static int default_n_test(int links);
   int required_passes() const { return required > 0 ? required : n_test; }
 };
 

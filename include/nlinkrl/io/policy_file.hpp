@@ -24,11 +24,16 @@ inline constexpr const char* kPolicyFormat = "nlinkrl-policy";
 inline constexpr int kPolicyFormatVersion = 2;
 
 // meta.json for a controller of `model`: kind ("ppo", "lqr", ...), action scheme, extras.
-nlohmann::json policy_meta(const PendulumModel& model, const std::string& kind, const std::string& action);
+// "task" holds the model's task and n_test, the tests `eval` runs by default (0: the paper's
+// for N); a training adds its n_learn there, as the paper's task rows have both.
+nlohmann::json policy_meta(const PendulumModel& model, const std::string& kind, const std::string& action,
+                           int n_test = 0);
 // The model (and task) a policy was made for; throws UserError on missing or bad fields.
 PendulumModel model_from_meta(const nlohmann::json& meta);
 ModelOptions model_options_from_meta(const nlohmann::json& meta);
 TaskParams task_from_meta(const nlohmann::json& meta);
+// meta "task" n_test (range-checked), the paper's for N when absent.
+int n_test_from_meta(const nlohmann::json& meta);
 // The test-error criterion a policy was trained or made for (meta "test_error"). Files
 // written before the choice existed have none: nullopt. UserError on a bad value.
 void record_test_error(nlohmann::json& meta, TestError criterion);

@@ -43,7 +43,7 @@ class VectorEnv(_NativeVectorEnv):
     VectorEnv(links=1, num_envs=1, seed=0, autoreset=True, **options): options are the model's
     (cart_mass, link_mass, link_length, gravity, length_scale, mass_scale, friction,
     friction_eps, friction_law, integrator, rho_inf, substeps, dt) and the task's (force_max,
-    chi_x, chi_phi, max_test_error, w_p, max_episode_steps, n_test, x_init, time_limit);
+    chi_x, chi_phi, max_test_error, w_p, max_episode_steps, x_init, time_limit);
     the task defaults are the paper's for `links`. Observations are the states
     [x, phi1..phiN, xdot, phi1dot..phiNdot] (float64), actions a in [-1, 1] (force a * f_cart).
     """
