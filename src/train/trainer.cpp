@@ -199,16 +199,10 @@ class TrainingRun {
   }
 
  private:
-  // The live loop state (the counters a checkpoint carries besides networks, RNGs and envs).
-  struct LoopState {
-    long timesteps = 0;
-    int rollouts = 0;
-    int evaluations = 0;
-    double last_loss = 0;
-    bool has_loss = false;
-    bool success = false;
-    double wall_s = 0;  // at the last checkpoint, or on resume the time already spent
-    int last_eval_rollout = 0;  // the "every" trigger's clock (on resume: from progress.csv)
+  // The live loop state: the counters a checkpoint carries, and the "every" trigger's clock
+  // (on resume: from progress.csv).
+  struct LoopState : RunCounters {
+    int last_eval_rollout = 0;
   };
 
   static EvalProtocol protocol_of(const TrainConfig& config, const PendulumModel& model) {
@@ -419,13 +413,7 @@ class TrainingRun {
   // environments, curriculum. restore() is its inverse.
   ResumeState snapshot() {  // not const: the optimiser and batch expose their state mutably
     ResumeState s;
-    s.timesteps = loop_.timesteps;
-    s.rollouts = loop_.rollouts;
-    s.evaluations = loop_.evaluations;
-    s.last_loss = loop_.last_loss;
-    s.has_loss = loop_.has_loss;
-    s.wall_s = loop_.wall_s;
-    s.success = loop_.success;
+    static_cast<RunCounters&>(s) = loop_;
     const float* p = policy_.params().data_ptr<float>();
     s.params.assign(p, p + policy_.params().numel());
     const auto& m = ppo_.optimizer().exp_avg();
@@ -483,7 +471,7 @@ class TrainingRun {
     // a run killed in between resumes into that final phase; one with its summary is done.
     if (s.success && finished_run(run_dir_))
       throw UserError(fmt::format("the run in '{}' already succeeded", run_dir_));
-    loop_ = {s.timesteps, s.rollouts, s.evaluations, s.last_loss, s.has_loss, s.success, s.wall_s};
+    static_cast<RunCounters&>(loop_) = s;
     wall_before_ = s.wall_s;
     torch::NoGradGuard no_grad;
     std::memcpy(policy_.params().data_ptr<float>(), s.params.data(), s.params.size() * sizeof(float));

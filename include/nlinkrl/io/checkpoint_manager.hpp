@@ -18,13 +18,20 @@ struct Module;  // torch/script.h: only checkpoint_manager.cpp, which saves it, 
 
 namespace nlinkrl {
 
-struct ResumeState {
+// A training loop's counters: live in the trainer's loop state, saved in every checkpoint.
+struct RunCounters {
   long timesteps = 0;
   int rollouts = 0;
   int evaluations = 0;
   double last_loss = 0;
   bool has_loss = false;
-  double wall_s = 0;
+  bool success = false;
+  double wall_s = 0;  // at the last checkpoint, or on resume the time already spent
+};
+
+// Everything a run needs to go on exactly: its counters, networks, optimiser, generators,
+// environments, curriculum and normaliser.
+struct ResumeState : RunCounters {
   std::vector<float> params, adam_m, adam_v;
   std::int64_t adam_steps = 0;
   std::string rng_policy, rng_shuffle, rng_env;  // std::mt19937_64 states as text
@@ -35,7 +42,6 @@ struct ResumeState {
   // The observation normaliser's and reward scaler's state ({"obs_rms": .., "reward": ..});
   // null (and not written) when the run has neither.
   nlohmann::json normalizer;
-  bool success = false;
 
   nlohmann::json to_json() const;
   // Reads every field with its type; UserError naming the first missing or mistyped one.

@@ -16,12 +16,8 @@
 
 namespace nlinkrl {
 
-
-class ObsNormalizer {
+class ObsNormalizer : public VecNormalizeDefaults {
  public:
-  static constexpr double kEpsilon = 1e-8;  // SB3 VecNormalize epsilon
-  static constexpr double kClip = 10.0;     // SB3 clip_obs
-
   explicit ObsNormalizer(int dim);
 
   // Counts a batch of observations (D x B columns): training only.

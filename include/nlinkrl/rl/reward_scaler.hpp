@@ -14,11 +14,8 @@
 
 namespace nlinkrl {
 
-class RewardScaler {
+class RewardScaler : public VecNormalizeDefaults {
  public:
-  static constexpr double kEpsilon = 1e-8;  // SB3 VecNormalize epsilon
-  static constexpr double kClip = 10.0;     // SB3 clip_reward
-
   RewardScaler(int copies, double gamma);
 
   // One step of all copies: updates the statistics with the new returns, writes the scaled

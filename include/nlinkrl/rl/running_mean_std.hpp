@@ -9,6 +9,12 @@
 
 namespace nlinkrl {
 
+// VecNormalize's defaults, shared by the observation normaliser and the reward scaler.
+struct VecNormalizeDefaults {
+  static constexpr double kEpsilon = 1e-8;  // added to the variance before its square root
+  static constexpr double kClip = 10.0;     // clip_obs and clip_reward
+};
+
 class RunningMeanStd {
  public:
   static constexpr double kInitialCount = 1e-4;  // SB3's epsilon: "helps with arithmetic issues"
