@@ -1,5 +1,6 @@
 // The Eigen fast path of our policy files computes the TorchScript module's forces (within
-// float rounding on random states) and leaves zone fractions unchanged; other modules fall back.
+// float rounding on random states), for every network shape and activation, and leaves zone
+// fractions unchanged; other modules fall back.
 #include <algorithm>
 #include <chrono>
 #include <random>
@@ -7,10 +8,16 @@
 
 #include <catch2/catch.hpp>
 
+#include "nlinkrl/config/train_config.hpp"
 #include "nlinkrl/eval/stability_zone.hpp"
 #include "nlinkrl/io/policy_controller.hpp"
 #include "nlinkrl/io/policy_file.hpp"
+#include "nlinkrl/rl/actor_controller.hpp"
+#include "nlinkrl/rl/actor_export.hpp"
+#include "nlinkrl/rl/obs_normalizer.hpp"
+#include "nlinkrl/util/normalize_columns.hpp"
 #include "nlinkrl/util/threads.hpp"
+#include "temp_dir.hpp"
 
 using namespace nlinkrl;
 
@@ -33,12 +40,19 @@ Eigen::MatrixXd random_states(int rows, int dim, std::uint64_t seed) {
 // The same network in double precision from the same float weights and float-rounded inputs:
 // the function both paths approximate.
 Eigen::VectorXd exact_forces(const MlpController& c, const Eigen::MatrixXd& states) {
-  Eigen::MatrixXd h = states.transpose().cast<float>().cast<double>();
+  Eigen::MatrixXf x = states.transpose().cast<float>();
+  if (c.input_norm()) {  // the normaliser's own float result: the networks' common input
+    const auto& n = *c.input_norm();
+    normalize_columns(n.mean.data(), n.std_dev.data(), n.clip, x.data(), x.rows(), x.cols());
+  }
+  Eigen::MatrixXd h = x.cast<double>();
   const auto& layers = c.layers();
   for (size_t i = 0; i < layers.size(); ++i) {
     Eigen::MatrixXd z = layers[i].weight.cast<double>() * h;
     z.colwise() += layers[i].bias.cast<double>();
-    h = i + 1 < layers.size() ? Eigen::MatrixXd(z.array().tanh()) : z;
+    if (i + 1 == layers.size()) h = z;
+    else if (c.activation() == Activation::kRelu) h = z.cwiseMax(0.0);
+    else h = z.array().tanh();
   }
   const MlpHead& head = c.head();
   Eigen::VectorXd f(states.rows());
@@ -180,4 +194,89 @@ TEST_CASE("forward speed of the fast and the TorchScript path", "[.forward-speed
                 << 4096 / best << " forces/s");
     }
   }
+}
+
+TEST_CASE("a non-default network exports and fast-forwards: module, fast path and live actor agree",
+          "[zone][fast][network]") {
+  use_threads(1);
+  const TrainConfig two = TrainConfig::defaults(2);
+  const PendulumModel model(two.model, two.task);
+  const int dim = model.state_dim();
+  const double fmax = model.task().force_max;
+  const std::string dir = test::fresh_dir("fast", "network", true);
+  const NetworkShape shapes[] = {{3, 48, 1, 80, Activation::kRelu}, {1, 24, 2, 64, Activation::kTanh},
+                                 {2, 64, 2, 64, Activation::kRelu}};
+  for (const NetworkShape& shape : shapes)
+    for (const bool normalized : {false, true}) {
+      INFO(activation_name(shape.activation) << ", actor " << shape.actor_layers << " x " << shape.actor_hidden
+                                             << ", normalised inputs " << normalized);
+      ActorCritic policy(dim, shape, false, 0.0, 11);
+      ObsNormalizer norm(dim);
+      norm.update(random_states(500, dim, 1).transpose().cast<float>());
+      const ObsNormalizer* used = normalized ? &norm : nullptr;
+      const Eigen::MatrixXd s = random_states(600, dim, 19);
+      {  // The output layer scaled and shifted so that the outputs' 10th and 90th percentiles on
+         // these states are -1.5 and 1.5: both sides of the clamp, and a wide linear range.
+        Eigen::MatrixXf x = s.transpose().cast<float>(), out;
+        if (normalized) norm.normalize(x);
+        policy.actor_forward(x, out);
+        std::vector<float> a(out.data(), out.data() + out.size());
+        std::sort(a.begin(), a.end());
+        const float q10 = a[a.size() / 10], q90 = a[a.size() * 9 / 10], k = 3.0f / (q90 - q10);
+        torch::NoGradGuard g;
+        const auto& last = policy.actor_layers().back();
+        policy.weight(last).mul_(k);
+        policy.bias(last).sub_(0.5f * (q10 + q90)).mul_(k);
+      }
+      auto meta = policy_meta(model, "ppo", "continuous");
+      if (normalized) record_obs_normalization(meta);
+      record_network(meta, policy.shape());
+      REQUIRE(meta.contains("network"));
+      CHECK(meta["network"]["activation"] == activation_name(shape.activation));
+      const std::string path = dir + "/net.pt";
+      save_policy(path, actor_module(policy, fmax, used), meta);
+
+      const LoadedPolicy loaded = load_policy(path);
+      std::string why;
+      auto fast = extract_mlp(loaded, &why);
+      INFO(why);
+      REQUIRE(fast != nullptr);
+      CHECK(fast->layers().size() == static_cast<size_t>(shape.actor_layers + 1));
+      CHECK(fast->activation() == shape.activation);
+      CHECK(fast->input_norm().has_value() == normalized);
+      // Raw states in, newtons out, on every path.
+      ActorController live(policy, fmax, used);
+      TorchScriptController ts(loaded.module);
+      Eigen::VectorXd f_fast, f_ts, f_live;
+      fast->forces(s, f_fast);
+      ts.forces(s, f_ts);
+      live.forces(s, f_live);
+      const Eigen::VectorXd e = exact_forces(*fast, s);
+      const double fast_err = (f_fast - e).cwiseAbs().maxCoeff(), ts_err = (f_ts - e).cwiseAbs().maxCoeff();
+      // Unsaturated (ReLU) and rescaled layers round more than the shipped tanh files: each
+      // float forward is up to ~1.5e-6 f_cart from the exact function here. The fast path must
+      // be as close as TorchScript's own (factor 2), and equal the live actor (the same kernels).
+      CHECK(fast_err <= std::max(2 * ts_err, 1e-6 * fmax));
+      CHECK((f_fast - f_ts).cwiseAbs().maxCoeff() <= 5e-6 * fmax);
+      CHECK((f_fast - f_live).cwiseAbs().maxCoeff() <= 1e-6 * fmax);
+      CHECK(f_fast.maxCoeff() == fmax);  // both sides of the clamp: the comparison covers the head
+      CHECK(f_fast.minCoeff() == -fmax);
+      const std::string description = make_policy_controller(loaded, ForwardPath::kFast).description;
+      CHECK_THAT(description, Catch::Contains("Eigen fast path"));
+      if (shape.activation == Activation::kRelu) CHECK_THAT(description, Catch::Contains("relu"));
+
+      // The same module with a metadata that names the other activation computes other forces:
+      // the probe sees it and the file runs through TorchScript.
+      LoadedPolicy wrong = loaded;
+      wrong.meta["network"]["activation"] = shape.activation == Activation::kRelu ? "tanh" : "relu";
+      CHECK(extract_mlp(wrong, &why) == nullptr);
+      CHECK_THAT(why, Catch::Contains("probe"));
+      wrong.meta["network"]["activation"] = "sigmoid";
+      CHECK(extract_mlp(wrong, &why) == nullptr);
+      CHECK_THAT(why, Catch::Contains("network.activation"));
+    }
+  // The classic shape writes no "network" (its files keep their bytes).
+  nlohmann::json meta = nlohmann::json::object();
+  record_network(meta, NetworkShape{2, 32, 2, 32, Activation::kTanh});
+  CHECK(meta.empty());
 }

@@ -215,3 +215,98 @@ TEST_CASE("the log-probability recorded while sampling is the one the update rec
     CHECK(grad != grad_same);
   }
 }
+
+TEST_CASE("analytic PPO gradients equal autograd's for every activation and depth, actor and critic apart",
+          "[rl][ppo][network]") {
+  // Depths 1..3 each; the critic another depth and width than the actor, so that a layer of
+  // one network taken for the other's shows.
+  for (Activation act : {Activation::kTanh, Activation::kRelu})
+    for (int depth : {1, 2, 3})
+      for (bool discrete : {false, true}) {
+        const NetworkShape shape{depth, 48, 4 - depth, 80, act};
+        INFO(activation_name(act) << ", actor " << depth << " x 48, critic " << 4 - depth << " x 80, discrete "
+                                  << discrete);
+        ActorCritic ac(6, shape, discrete, -0.2, 11);
+        // The layout: D -> 48 (depth times) -> outputs, then D -> 80 (4 - depth times) -> 1, log-std.
+        const int outs = discrete ? 2 : 1, cdepth = 4 - depth;
+        const long actor_params = (6 * 48 + 48) + (depth - 1) * (48 * 48 + 48) + (48 * outs + outs);
+        const long critic_params = (6 * 80 + 80) + (cdepth - 1) * (80 * 80 + 80) + (80 + 1);
+        CHECK(ac.params().numel() == actor_params + critic_params + (discrete ? 0 : 1));
+        REQUIRE(ac.actor_layers().size() == static_cast<size_t>(depth + 1));
+        REQUIRE(ac.critic_layers().size() == static_cast<size_t>(cdepth + 1));
+        {  // a non-trivial actor output layer and ratios on both sides of the clip
+          torch::NoGradGuard g;
+          ac.weight(ac.actor_layers().back()).mul_(50);
+        }
+        const int B = 64;
+        std::mt19937_64 rng(2);
+        std::normal_distribution<float> n(0.0f, 1.0f);
+        Eigen::MatrixXf obs(6, B);
+        std::vector<float> act_(B), old(B), adv(B), ret(B);
+        for (int i = 0; i < obs.size(); ++i) obs.data()[i] = 0.5f * n(rng);
+        for (int i = 0; i < B; ++i) {
+          act_[i] = discrete ? static_cast<float>(i % 2) : n(rng);
+          old[i] = (discrete ? -0.7f : -1.2f) + 0.3f * n(rng);
+          adv[i] = n(rng);
+          ret[i] = n(rng);
+        }
+        PpoConfig c;
+        c.ent_coef = 0.01;
+        Eigen::VectorXf g_eigen, g_torch;
+        const auto a = ppo_gradient(ac, obs, act_.data(), old.data(), adv.data(), ret.data(), c, g_eigen);
+        const auto b = ppo_gradient_autograd(ac, obs, act_.data(), old.data(), adv.data(), ret.data(), c, g_torch);
+        CHECK(a.loss == Approx(b.loss).epsilon(1e-4));
+        CHECK(a.clip_fraction == Approx(b.clip_fraction));
+        CHECK(a.clip_fraction > 0.05);  // the clip is exercised
+        CHECK(g_torch.norm() > 1e-3);
+        CHECK((g_eigen - g_torch).norm() <= 1e-4 * g_torch.norm());
+        // Each network's own part of the gradient agrees too (the critic's is not drowned by the actor's).
+        const auto part = [](const Eigen::VectorXf& g, long from, long size) { return g.segment(from, size); };
+        CHECK((part(g_eigen, actor_params, critic_params) - part(g_torch, actor_params, critic_params)).norm() <=
+              1e-4 * part(g_torch, actor_params, critic_params).norm());
+        CHECK(part(g_torch, actor_params, critic_params).norm() > 1e-3);
+        if (act == Activation::kRelu) {
+          // Guard: ReLU units are really off for some inputs (their gradients are exactly 0).
+          ActorCritic::Tape tape;
+          ac.forward_train(obs, true, tape);
+          CHECK((tape.h[0].array() == 0.0f).count() > tape.h[0].size() / 10);
+          CHECK((tape.h[0].array() > 0.0f).count() > tape.h[0].size() / 10);
+        }
+      }
+}
+
+TEST_CASE("every layer of a deeper or ReLU network is orthogonal with SB3's gains, the classic shape unchanged",
+          "[rl][policy][network]") {
+  const NetworkShape shape{3, 32, 1, 16, Activation::kRelu};
+  ActorCritic ac(4, shape, false, 0.0, 7);
+  const auto& a = ac.actor_layers();
+  const auto& c = ac.critic_layers();
+  REQUIRE(a.size() == 4);
+  REQUIRE(c.size() == 2);
+  // 32 x 4: orthonormal columns x sqrt(2); 32 x 32: W W^T = 2 I; output rows of norm 0.01 (actor), 1 (critic).
+  const auto w0 = ac.weight(a[0]);
+  CHECK(torch::allclose(torch::matmul(w0.t(), w0), 2 * torch::eye(4), 1e-5, 1e-5));
+  for (int i : {1, 2}) {
+    const auto w = ac.weight(a[i]);
+    CHECK(torch::allclose(torch::matmul(w, w.t()), 2 * torch::eye(32), 1e-4, 1e-4));
+  }
+  CHECK(ac.weight(a[3]).norm().item<double>() == Approx(0.01).epsilon(1e-5));
+  CHECK(ac.weight(c[1]).norm().item<double>() == Approx(1.0).epsilon(1e-5));
+  // Biases start at 0.
+  for (const auto& l : a) CHECK(ac.bias(l).abs().max().item<float>() == 0.0f);
+  // The classic constructor is the default shape, drawn in the same order: the same bits.
+  ActorCritic classic(4, 64, false, 0.0, 7), shaped(4, NetworkShape{}, false, 0.0, 7);
+  CHECK(torch::equal(classic.params(), shaped.params()));
+  CHECK(NetworkShape{}.classic());
+  CHECK_FALSE(shape.classic());
+  CHECK_FALSE((NetworkShape{2, 64, 2, 32, Activation::kTanh}.classic()));
+  CHECK_FALSE((NetworkShape{2, 64, 2, 64, Activation::kRelu}.classic()));
+  // The config's shape: widths 0 mean `hidden`.
+  PpoConfig p;
+  p.hidden = 24;
+  p.critic_hidden = 40;
+  p.actor_layers = 3;
+  p.activation = "relu";
+  CHECK(NetworkShape::of(p) == (NetworkShape{3, 24, 2, 40, Activation::kRelu}));
+  CHECK(NetworkShape::of(PpoConfig{}) == NetworkShape{});
+}

@@ -63,9 +63,9 @@ void bench_rollout(benchmark::State& st, int links, bool with_curriculum = false
   st.counters["steps_per_s"] = benchmark::Counter(static_cast<double>(st.iterations()), benchmark::Counter::kIsRate);
 }
 
-void bench_update(benchmark::State& st, int links, bool autograd) {
+void bench_update(benchmark::State& st, int links, bool autograd, const NetworkShape& shape = {}) {
   const PendulumModel model = model_of(links);
-  ActorCritic policy(model.state_dim(), 64, false, 0.0, 1);
+  ActorCritic policy(model.state_dim(), shape, false, 0.0, 1);
   PpoConfig c;
   const int B = c.batch_size;
   std::mt19937_64 rng(2);
@@ -181,6 +181,13 @@ void register_ppo_benchmarks() {
     register_bench(fmt::format("ppo/minibatch_update/{}", autograd ? "torch" : "eigen"),
                    {{"bench", "minibatch_update"}, {"backend", autograd ? "torch" : "eigen"}, {"links", 1}, {"batch", 64}},
                    [autograd](benchmark::State& st) { bench_update(st, 1, autograd); });
+  // A non-default network (ppo.actor_layers = 3, actor_hidden = 128, activation = "relu").
+  const NetworkShape deep{3, 128, 2, 64, Activation::kRelu};
+  for (bool autograd : {false, true})
+    register_bench(fmt::format("ppo/minibatch_update/{}/actor:3x128/relu", autograd ? "torch" : "eigen"),
+                   {{"bench", "minibatch_update"}, {"backend", autograd ? "torch" : "eigen"}, {"links", 1}, {"batch", 64},
+                    {"actor", "3x128"}, {"critic", "2x64"}, {"activation", "relu"}},
+                   [autograd, deep](benchmark::State& st) { bench_update(st, 1, autograd, deep); });
   for (int links : {1, 2, 3})
     register_bench(fmt::format("ppo/evaluation/links:{}", links), {{"bench", "evaluation"}, {"links", links}},
                    [links](benchmark::State& st) { bench_evaluation(st, links); });

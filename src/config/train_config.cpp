@@ -48,6 +48,11 @@ std::vector<Field> fields(TrainConfig& c) {
       {"ppo", "adam_eps", &c.ppo.adam_eps},
       {"ppo", "log_std_init", &c.ppo.log_std_init},
       {"ppo", "hidden", &c.ppo.hidden},
+      {"ppo", "actor_layers", &c.ppo.actor_layers},
+      {"ppo", "actor_hidden", &c.ppo.actor_hidden},
+      {"ppo", "critic_layers", &c.ppo.critic_layers},
+      {"ppo", "critic_hidden", &c.ppo.critic_hidden},
+      {"ppo", "activation", &c.ppo.activation},
       {"ppo", "normalize_advantage", &c.ppo.normalize_advantage},
       {"ppo", "backend", &c.ppo.backend},
       {"ppo", "normalize_obs", &c.ppo.normalize_obs},
@@ -257,6 +262,15 @@ void TrainConfig::validate() const {
   require(p.log_std_init >= -20 && p.log_std_init <= 5,
           fmt::format("ppo.log_std_init must be in -20..5, got {}", p.log_std_init));
   require(p.hidden >= 1 && p.hidden <= 4096, fmt::format("ppo.hidden must be in 1..4096, got {}", p.hidden));
+  // Depth 1..8: eight hidden layers of 4096 are already over 10^8 weights per network.
+  const auto network = [](const char* name, int layers, int width) {
+    require(layers >= 1 && layers <= 8, fmt::format("ppo.{}_layers must be in 1..8, got {}", name, layers));
+    require(width >= 0 && width <= 4096, fmt::format("ppo.{}_hidden must be in 0..4096 (0: hidden), got {}", name, width));
+  };
+  network("actor", p.actor_layers, p.actor_hidden);
+  network("critic", p.critic_layers, p.critic_hidden);
+  require(p.activation == "tanh" || p.activation == "relu",
+          fmt::format("ppo.activation must be tanh or relu, got '{}'", p.activation));
   require(p.backend == "eigen" || p.backend == "torch",
           fmt::format("ppo.backend must be eigen or torch, got '{}'", p.backend));
   require(eval.reward_threshold <= 1, fmt::format("eval.reward_threshold must be <= 1, got {}", eval.reward_threshold));

@@ -15,8 +15,9 @@ namespace {
 constexpr Eigen::Index kBlock = 256;
 }  // namespace
 
-MlpController::MlpController(std::vector<MlpLayer> layers, MlpHead head, std::optional<MlpInputNorm> norm)
-    : layers_(std::move(layers)), head_(head), norm_(std::move(norm)) {
+MlpController::MlpController(std::vector<MlpLayer> layers, MlpHead head, std::optional<MlpInputNorm> norm,
+                             Activation activation)
+    : layers_(std::move(layers)), head_(head), norm_(std::move(norm)), activation_(activation) {
   if (layers_.empty()) throw UserError("an MLP controller needs at least one layer");
   if (norm_ && (static_cast<Eigen::Index>(norm_->mean.size()) != inputs() ||
                 static_cast<Eigen::Index>(norm_->std_dev.size()) != inputs()))
@@ -57,7 +58,7 @@ void MlpController::forces(const Eigen::MatrixXd& states, Eigen::VectorXd& force
       const float* in = i == 0 ? x_.data() + c0 * x_.rows() : h_[i - 1].data();
       fixed::affine(weights_row_major_[i].data(), l.bias.data(), static_cast<int>(l.weight.rows()),
                     static_cast<int>(l.weight.cols()), in, static_cast<int>(n), h.data());
-      if (i < last) fixed::tanh_in_place(h.data(), static_cast<size_t>(h.size()));
+      if (i < last) fixed::activate_in_place(activation_, h.data(), static_cast<size_t>(h.size()));
     }
     const auto& out = h_[last];
     if (head_.kind == MlpHead::Kind::kArgmax) {

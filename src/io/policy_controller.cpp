@@ -50,6 +50,7 @@ std::unique_ptr<MlpController> extract(const LoadedPolicy& p, int dim, std::stri
   std::vector<MlpLayer> layers;
   MlpHead head;
   std::optional<MlpInputNorm> norm;
+  Activation activation = Activation::kTanh;
   if (kind == "ppo") {
     // A folded observation normaliser (actor_module with one): obs_mean, obs_std, clip in meta.
     if (m.hasattr("obs_mean") || m.hasattr("obs_std")) {
@@ -62,14 +63,25 @@ std::unique_ptr<MlpController> extract(const LoadedPolicy& p, int dim, std::stri
       norm = MlpInputNorm{to_doubles(m.attr("obs_mean").toTensor()), to_doubles(m.attr("obs_std").toTensor()),
                           it->at("clip").get<double>()};
     }
-    // actor_module(): w0,b0 .. w2,b2 as parameters, tanh between, clamp or argmax head.
+    // actor_module(): w0,b0 .. wL,bL as parameters, the activation between (meta "network";
+    // files without it are tanh), clamp or argmax head.
+    if (const auto net = p.meta.find("network"); net != p.meta.end()) {
+      const auto name = net->is_object() && net->contains("activation") && net->at("activation").is_string()
+                            ? parse_activation(net->at("activation").get<std::string>())
+                            : std::nullopt;
+      if (!name) {
+        why = fmt::format("meta network.activation is not tanh or relu: {}", net->dump());
+        return nullptr;
+      }
+      activation = *name;
+    }
     for (int i = 0;; ++i) {
       const std::string w = fmt::format("w{}", i), b = fmt::format("b{}", i);
       if (!m.hasattr(w) || !m.hasattr(b)) break;
       layers.push_back({to_eigen(m.attr(w).toTensor()), to_eigen(m.attr(b).toTensor())});
     }
-    if (layers.size() != 3) {
-      why = fmt::format("kind 'ppo' but {} layers w0,b0.. instead of 3", layers.size());
+    if (layers.size() < 2) {
+      why = fmt::format("kind 'ppo' but {} layers w0,b0.. instead of at least 2", layers.size());
       return nullptr;
     }
     if (action == "discrete") head = {MlpHead::Kind::kArgmax, 1.0f, fmax};
@@ -100,7 +112,7 @@ std::unique_ptr<MlpController> extract(const LoadedPolicy& p, int dim, std::stri
     return nullptr;
   }
   try {
-    return std::make_unique<MlpController>(std::move(layers), head, std::move(norm));
+    return std::make_unique<MlpController>(std::move(layers), head, std::move(norm), activation);
   } catch (const UserError& e) {
     why = e.what();
     return nullptr;
@@ -136,6 +148,7 @@ PolicyController make_policy_controller(const LoadedPolicy& policy, ForwardPath 
     if (auto fast = extract_mlp(policy, &why)) {
       std::string shape = std::to_string(fast->inputs());
       for (const auto& l : fast->layers()) shape += "-" + std::to_string(l.weight.rows());
+      if (fast->activation() != Activation::kTanh) shape += std::string(" ") + activation_name(fast->activation());
       pc.description = fmt::format("forward: Eigen fast path ({} {}{})", policy.meta.value("kind", "?"), shape,
                                    fast->input_norm() ? ", normalised inputs" : "");
       pc.controller = std::move(fast);

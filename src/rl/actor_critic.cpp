@@ -2,18 +2,22 @@
 
 #include <cmath>
 
+#include <fmt/format.h>
+
+#include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/fixed_dense.hpp"
 #include "nlinkrl/util/random.hpp"
 
 namespace nlinkrl {
 namespace {
 
-std::vector<ActorCritic::Layer> layout(std::int64_t& offset, int in, int hidden, int out) {
+// in -> width (depth times) -> out; offsets advance through params.
+std::vector<ActorCritic::Layer> layout(std::int64_t& offset, int in, int depth, int width, int out) {
   std::vector<ActorCritic::Layer> layers;
-  const int sizes[4] = {in, hidden, hidden, out};
-  for (int i = 0; i < 3; ++i) {
-    layers.push_back({offset, sizes[i + 1], sizes[i]});
-    offset += static_cast<std::int64_t>(sizes[i + 1]) * sizes[i] + sizes[i + 1];
+  for (int i = 0; i <= depth; ++i) {
+    const int rows = i < depth ? width : out, cols = i == 0 ? in : width;
+    layers.push_back({offset, rows, cols});
+    offset += static_cast<std::int64_t>(rows) * cols + rows;
   }
   return layers;
 }
@@ -47,11 +51,30 @@ void orthogonal_init(std::mt19937_64& rng, std::int64_t rows, std::int64_t cols,
 
 }  // namespace
 
+NetworkShape NetworkShape::of(const PpoConfig& c) {
+  const auto activation = parse_activation(c.activation);
+  if (!activation) throw UserError(fmt::format("ppo.activation must be tanh or relu, got '{}'", c.activation));
+  return {c.actor_layers, c.actor_width(), c.critic_layers, c.critic_width(), *activation};
+}
+
+bool NetworkShape::classic() const {
+  return actor_layers == 2 && critic_layers == 2 && actor_hidden == critic_hidden && activation == Activation::kTanh;
+}
+
+bool NetworkShape::operator==(const NetworkShape& o) const {
+  return actor_layers == o.actor_layers && actor_hidden == o.actor_hidden && critic_layers == o.critic_layers &&
+         critic_hidden == o.critic_hidden && activation == o.activation;
+}
+
 ActorCritic::ActorCritic(int obs_dim, int hidden, bool discrete, double log_std_init, std::uint64_t seed)
-    : obs_dim_(obs_dim), hidden_(hidden), discrete_(discrete) {
+    : ActorCritic(obs_dim, NetworkShape{2, hidden, 2, hidden, Activation::kTanh}, discrete, log_std_init, seed) {}
+
+ActorCritic::ActorCritic(int obs_dim, const NetworkShape& shape, bool discrete, double log_std_init,
+                         std::uint64_t seed)
+    : obs_dim_(obs_dim), shape_(shape), discrete_(discrete) {
   std::int64_t offset = 0;
-  actor_ = layout(offset, obs_dim, hidden, actor_outputs());
-  critic_ = layout(offset, obs_dim, hidden, 1);
+  actor_ = layout(offset, obs_dim, shape.actor_layers, shape.actor_hidden, actor_outputs());
+  critic_ = layout(offset, obs_dim, shape.critic_layers, shape.critic_hidden, 1);
   if (!discrete_) log_std_offset_ = offset++;
   params_ = torch::zeros({offset}, torch::kFloat32);
 
@@ -84,7 +107,7 @@ torch::Tensor ActorCritic::mlp(const torch::Tensor& x, const std::vector<Layer>&
   torch::Tensor h = x;
   for (size_t i = 0; i < layers.size(); ++i) {
     h = torch::addmm(bias(layers[i]), h, weight(layers[i]).t());
-    if (i + 1 < layers.size()) h = torch::tanh(h);
+    if (i + 1 < layers.size()) h = shape_.activation == Activation::kRelu ? torch::relu(h) : torch::tanh(h);
   }
   return h;
 }
@@ -109,67 +132,63 @@ ActorCritic::Evaluation ActorCritic::evaluate_actions(const torch::Tensor& obs,
   return e;
 }
 
-void ActorCritic::mlp_eigen(const Eigen::Ref<const Eigen::MatrixXf>& x, const std::vector<Layer>& layers,
-                            Eigen::MatrixXf& out) const {
-  mlp_forward(x, layers, h1_, h2_, out);
-}
-
 void ActorCritic::mlp_forward(const Eigen::Ref<const Eigen::MatrixXf>& x, const std::vector<Layer>& layers,
-                              Eigen::MatrixXf& h1, Eigen::MatrixXf& h2, Eigen::MatrixXf& out) const {
+                              std::vector<Eigen::MatrixXf>& h, Eigen::MatrixXf& out) const {
   const float* p = params_.data_ptr<float>();
   const int n = static_cast<int>(x.cols());
-  auto layer = [&](const Layer& l, const float* in, Eigen::MatrixXf& y, bool activate) {
+  h.resize(layers.size() - 1);
+  // x may be a view with its own column stride: the kernels take contiguous columns.
+  const float* in = x.data();
+  if (x.outerStride() != x.rows()) {
+    x_copy_ = x;
+    in = x_copy_.data();
+  }
+  for (size_t i = 0; i < layers.size(); ++i) {
+    const Layer& l = layers[i];
+    const bool hidden = i + 1 < layers.size();
+    Eigen::MatrixXf& y = hidden ? h[i] : out;
     y.resize(l.rows, n);
     fixed::affine(p + l.offset, p + l.offset + l.rows * l.cols, static_cast<int>(l.rows),
                   static_cast<int>(l.cols), in, n, y.data());
-    if (activate) fixed::tanh_in_place(y.data(), static_cast<size_t>(y.size()));
-  };
-  // x may be a view with its own column stride: the kernels take contiguous columns.
-  if (x.outerStride() != x.rows()) {
-    x_copy_ = x;
-    layer(layers[0], x_copy_.data(), h1, true);
-  } else {
-    layer(layers[0], x.data(), h1, true);
+    if (hidden) fixed::activate_in_place(shape_.activation, y.data(), static_cast<size_t>(y.size()));
+    in = y.data();
   }
-  layer(layers[1], h1.data(), h2, true);
-  layer(layers[2], h2.data(), out, false);
 }
 
 void ActorCritic::actor_forward(const Eigen::Ref<const Eigen::MatrixXf>& obs, Eigen::MatrixXf& out) const {
-  mlp_eigen(obs, actor_, out);
+  mlp_forward(obs, actor_, h_, out);
 }
 
 void ActorCritic::critic_forward(const Eigen::Ref<const Eigen::MatrixXf>& obs, Eigen::VectorXf& value) const {
-  mlp_eigen(obs, critic_, value_out_);
+  mlp_forward(obs, critic_, h_, value_out_);
   value = value_out_.row(0).transpose();
 }
 
 void ActorCritic::forward_train(const Eigen::Ref<const Eigen::MatrixXf>& x, bool actor, Tape& t) const {
   t.x = x;
-  mlp_forward(t.x, actor ? actor_ : critic_, t.h1, t.h2, t.out);
+  mlp_forward(t.x, actor ? actor_ : critic_, t.h, t.out);
 }
 
 void ActorCritic::backward(const Tape& t, bool actor, const Eigen::MatrixXf& d_out, float* grad) const {
   const auto& layers = actor ? actor_ : critic_;
   const float* p = params_.data_ptr<float>();
   const int n = static_cast<int>(d_out.cols());
-  // out = W3 h2 + b3;  h2 = tanh(W2 h1 + b2);  h1 = tanh(W1 x + b1);  tanh' = 1 - tanh^2
-  auto weights_and_bias = [&](const Layer& l, const float* d, const Eigen::MatrixXf& input) {
+  // Layer i: y_i = W_i h_{i-1} + b_i (h_{-1} = x), h_i = act(y_i) but for the last; from the
+  // output down: dW_i += d_i h_{i-1}^T, db_i += d_i, d_{i-1} = (W_i^T d_i) * act'(y_{i-1}).
+  dz_.resize(layers.size());
+  const float* d = d_out.data();
+  for (size_t i = layers.size(); i-- > 0;) {
+    const Layer& l = layers[i];
+    const Eigen::MatrixXf& input = i == 0 ? t.x : t.h[i - 1];
     fixed::add_outer(d, static_cast<int>(l.rows), input.data(), static_cast<int>(l.cols), n, grad + l.offset);
     fixed::add_row_sums(d, static_cast<int>(l.rows), n, grad + l.offset + l.rows * l.cols);
-  };
-  auto through = [&](const Layer& l, const float* d, const Eigen::MatrixXf& h, Eigen::MatrixXf& dz) {
+    if (i == 0) break;
+    Eigen::MatrixXf& dz = dz_[i];
     dz.resize(l.cols, n);
     fixed::transposed_product(p + l.offset, static_cast<int>(l.rows), static_cast<int>(l.cols), d, n, dz.data());
-    float* z = dz.data();
-    const float* hv = h.data();
-    for (Eigen::Index i = 0; i < dz.size(); ++i) z[i] *= 1.0f - hv[i] * hv[i];
-  };
-  weights_and_bias(layers[2], d_out.data(), t.h2);
-  through(layers[2], d_out.data(), t.h2, dz2_);
-  weights_and_bias(layers[1], dz2_.data(), t.h1);
-  through(layers[1], dz2_.data(), t.h1, dz1_);
-  weights_and_bias(layers[0], dz1_.data(), t.x);
+    fixed::times_derivative(shape_.activation, input.data(), dz.data(), static_cast<size_t>(dz.size()));
+    d = dz.data();
+  }
 }
 
 float ActorCritic::log_std() const {

@@ -11,6 +11,15 @@ void record_obs_normalization(nlohmann::json& meta) {
   meta["obs_normalization"] = {{"epsilon", ObsNormalizer::kEpsilon}, {"clip", ObsNormalizer::kClip}};
 }
 
+void record_network(nlohmann::json& meta, const NetworkShape& shape) {
+  if (shape.classic()) return;  // files of the classic shape stay byte for byte as before
+  meta["network"] = {{"activation", activation_name(shape.activation)},
+                     {"actor_layers", shape.actor_layers},
+                     {"actor_hidden", shape.actor_hidden},
+                     {"critic_layers", shape.critic_layers},
+                     {"critic_hidden", shape.critic_hidden}};
+}
+
 torch::jit::Module actor_module(const ActorCritic& policy, double force_max, const ObsNormalizer* normalizer) {
   torch::NoGradGuard no_grad;
   torch::jit::Module m("NlinkrlActor");
@@ -36,12 +45,17 @@ torch::jit::Module actor_module(const ActorCritic& policy, double force_max, con
       ? fmt::format("    i = torch.argmax(a, 1, True)\n"
                     "    return (i.float() * 2.0 - 1.0) * {:.17g}\n", force_max)
       : fmt::format("    return torch.clamp(a, -1.0, 1.0) * {:.17g}\n", force_max);
+  // Hidden layers h = act(h w_i' + b_i), then the output a; for the classic shape exactly the
+  // text it always had (the text is part of policy.pt's bytes).
+  const char* act = policy.shape().activation == Activation::kRelu ? "torch.relu" : "torch.tanh";
+  std::string body;
+  const size_t last = layers.size() - 1;
+  for (size_t i = 0; i < last; ++i)
+    body += fmt::format("    h = {}(torch.matmul({}, self.w{}.t()) + self.b{})\n", act, i == 0 ? "x" : "h", i, i);
+  body += fmt::format("    a = torch.matmul(h, self.w{}.t()) + self.b{}\n", last, last);
   m.define(
       "def forward(self, states):\n"
-      "    x = states.float()\n" + normalize +
-      "    h = torch.tanh(torch.matmul(x, self.w0.t()) + self.b0)\n"
-      "    h = torch.tanh(torch.matmul(h, self.w1.t()) + self.b1)\n"
-      "    a = torch.matmul(h, self.w2.t()) + self.b2\n" + head);
+      "    x = states.float()\n" + normalize + body + head);
   m.eval();
   return m;
 }

@@ -148,7 +148,7 @@ class TrainingRun {
         budget_(config.budget()),
         action_name_(config.discrete() ? "discrete" : "continuous"),
         envs_(model_, K_, config.seed),
-        policy_(D_, config.ppo.hidden, config.discrete(), config.ppo.log_std_init, config.seed),
+        policy_(D_, NetworkShape::of(config.ppo), config.discrete(), config.ppo.log_std_init, config.seed),
         ppo_(policy_, config.ppo),
         buffer_(n_steps_, K_, D_, 1),
         curriculum_(make_curriculum(config.curriculum, model_.links())),
@@ -392,6 +392,7 @@ class TrainingRun {
   nlohmann::json meta() const {
     auto m = policy_meta(model_, "ppo", action_name_);
     if (obs_norm_) record_obs_normalization(m);
+    record_network(m, policy_.shape());
     m["timesteps"] = loop_.timesteps;
     m["seed"] = config_.seed;
     record_test_error(m, config_.test_error());

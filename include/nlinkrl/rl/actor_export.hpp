@@ -19,5 +19,8 @@ torch::jit::Module actor_module(const ActorCritic& policy, double force_max,
                                 const ObsNormalizer* normalizer = nullptr);
 // meta.json's record of a folded normaliser (its epsilon and clip), read by the fast forward.
 void record_obs_normalization(nlohmann::json& meta);
+// meta.json's "network" (activation, layers and widths), read by the fast forward; nothing
+// for the classic shape (2 x width tanh, actor and critic), whose files never had it.
+void record_network(nlohmann::json& meta, const NetworkShape& shape);
 
 }  // namespace nlinkrl

@@ -19,11 +19,19 @@ struct PpoConfig {
   double max_grad_norm = 0.5;
   double adam_eps = 1e-5;
   double log_std_init = 0.0;
-  int hidden = 64;              // two hidden tanh layers of this width, actor and critic
+  int hidden = 64;              // the hidden layers' width, actor and critic (unless set apart)
+  int actor_layers = 2;         // hidden layers of the actor
+  int actor_hidden = 0;         // their width; 0 = hidden
+  int critic_layers = 2;
+  int critic_hidden = 0;
+  std::string activation = "tanh";  // of the hidden layers: "tanh" (paper) or "relu"
   bool normalize_advantage = true;
   std::string backend = "eigen";  // gradients: "eigen" (analytic, fast) or "torch" (autograd)
   bool normalize_obs = false;     // SB3 VecNormalize norm_obs; part of the exported policy
   bool normalize_reward = false;  // SB3 VecNormalize norm_reward (what PPO learns from only)
+
+  int actor_width() const { return actor_hidden > 0 ? actor_hidden : hidden; }
+  int critic_width() const { return critic_hidden > 0 ? critic_hidden : hidden; }
 };
 
 }  // namespace nlinkrl
