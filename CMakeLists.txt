@@ -154,8 +154,8 @@ endif()
 enable_testing()
 # Not recursive: tests/fuzz/ holds libFuzzer targets with their own main (tools/fuzz.sh).
 file(GLOB NLINKRL_TEST_SOURCES CONFIGURE_DEPENDS tests/*.cpp)
-set(NLINKRL_TEST_TORCH test_cli test_fast_forward test_io test_lqr test_normalizer test_reliability test_rl test_train
-    test_zone)
+set(NLINKRL_TEST_TORCH test_cli test_fast_forward test_io test_lqr test_net_options test_normalizer test_reliability
+    test_rl test_train test_zone)
 nlinkrl_skip_pch("${NLINKRL_TEST_SOURCES}" "${NLINKRL_TEST_TORCH}")
 add_executable(nlinkrl_tests ${NLINKRL_TEST_SOURCES})
 target_compile_options(nlinkrl_tests PRIVATE ${NLINKRL_WARNINGS})

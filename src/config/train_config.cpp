@@ -36,12 +36,14 @@ std::vector<Field> fields(TrainConfig& c) {
   });
   std::vector<Field> rest{
       {"ppo", "learning_rate", &c.ppo.learning_rate},
+      {"ppo", "lr_schedule", &c.ppo.lr_schedule},
       {"ppo", "n_steps", &c.ppo.n_steps},
       {"ppo", "batch_size", &c.ppo.batch_size},
       {"ppo", "n_epochs", &c.ppo.n_epochs},
       {"ppo", "gamma", &c.ppo.gamma},
       {"ppo", "gae_lambda", &c.ppo.gae_lambda},
       {"ppo", "clip_range", &c.ppo.clip_range},
+      {"ppo", "clip_schedule", &c.ppo.clip_schedule},
       {"ppo", "ent_coef", &c.ppo.ent_coef},
       {"ppo", "vf_coef", &c.ppo.vf_coef},
       {"ppo", "max_grad_norm", &c.ppo.max_grad_norm},
@@ -271,6 +273,12 @@ void TrainConfig::validate() const {
   network("critic", p.critic_layers, p.critic_hidden);
   require(p.activation == "tanh" || p.activation == "relu",
           fmt::format("ppo.activation must be tanh or relu, got '{}'", p.activation));
+  const auto schedule = [](const char* name, const std::string& value) {
+    require(value == "constant" || value == "linear",
+            fmt::format("ppo.{} must be constant or linear, got '{}'", name, value));
+  };
+  schedule("lr_schedule", p.lr_schedule);
+  schedule("clip_schedule", p.clip_schedule);
   require(p.backend == "eigen" || p.backend == "torch",
           fmt::format("ppo.backend must be eigen or torch, got '{}'", p.backend));
   require(eval.reward_threshold <= 1, fmt::format("eval.reward_threshold must be <= 1, got {}", eval.reward_threshold));

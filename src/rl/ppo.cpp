@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "nlinkrl/rl/action_head.hpp"
+#include "nlinkrl/rl/ppo_schedule.hpp"
 #include "nlinkrl/util/fixed_dense.hpp"
 #include "nlinkrl/util/fixed_math.hpp"
 #include "nlinkrl/util/random.hpp"
@@ -166,7 +167,11 @@ PpoLosses ppo_gradient_autograd(ActorCritic& policy, const Eigen::Ref<const Eige
 Ppo::Ppo(ActorCritic& policy, const PpoConfig& config)
     : policy_(policy), c_(config), adam_(policy.params().numel(), config.learning_rate, config.adam_eps) {}
 
-PpoLosses Ppo::update(const RolloutBuffer& buffer, std::mt19937_64& rng) {
+PpoLosses Ppo::update(const RolloutBuffer& buffer, std::mt19937_64& rng, double progress_remaining) {
+  // This update's learning rate and clip range (constant schedules: the config's own bits).
+  PpoConfig c = c_;
+  c.clip_range = scheduled(c_.clip_range, c_.clip_schedule, progress_remaining);
+  adam_.set_learning_rate(scheduled(c_.learning_rate, c_.lr_schedule, progress_remaining));
   const int n = buffer.size();
   const int d = policy_.obs_dim();
   // The buffer's n x D row-major observations are D x n columns.
@@ -199,11 +204,11 @@ PpoLosses Ppo::update(const RolloutBuffer& buffer, std::mt19937_64& rng) {
         mb_ret_[j] = buffer.returns()[i];
       }
       const PpoLosses l =
-          c_.backend == "torch"
+          c.backend == "torch"
               ? ppo_gradient_autograd(policy_, mb_obs_, mb_act_.data(), mb_old_.data(), mb_adv_.data(),
-                                      mb_ret_.data(), c_, grad_)
+                                      mb_ret_.data(), c, grad_)
               : ppo_gradient(policy_, mb_obs_, mb_act_.data(), mb_old_.data(), mb_adv_.data(),
-                             mb_ret_.data(), c_, grad_);
+                             mb_ret_.data(), c, grad_);
       // clip_grad_norm_: scale by max_norm / (||g|| + 1e-6) when that is below 1.
       double norm2 = 0;  // in index order: Eigen's norm() sums in packets of the CPU's width
       for (Eigen::Index i = 0; i < grad_.size(); ++i) norm2 += static_cast<double>(grad_[i]) * grad_[i];

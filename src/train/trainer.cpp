@@ -27,6 +27,7 @@
 #include "nlinkrl/rl/actor_export.hpp"
 #include "nlinkrl/rl/obs_normalizer.hpp"
 #include "nlinkrl/rl/ppo.hpp"
+#include "nlinkrl/rl/ppo_schedule.hpp"
 #include "nlinkrl/rl/reward_scaler.hpp"
 #include "nlinkrl/train/progress_row.hpp"
 #include "nlinkrl/rl/rollout_buffer.hpp"
@@ -339,7 +340,8 @@ class TrainingRun {
 
   PpoLosses update() {
     const auto t_update = std::chrono::steady_clock::now();
-    const PpoLosses losses = ppo_.update(buffer_, rng_shuffle_);
+    // The schedules follow the timesteps done, a counter of the resume state.
+    const PpoLosses losses = ppo_.update(buffer_, rng_shuffle_, progress_remaining(loop_.timesteps, budget_));
     update_s_ += seconds_since(t_update);
     require_finite_training(losses.loss, policy_.params().data_ptr<float>(),
                             static_cast<std::size_t>(policy_.params().numel()), loop_.timesteps,

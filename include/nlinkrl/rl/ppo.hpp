@@ -26,6 +26,7 @@ class FlatAdam {
  public:
   FlatAdam(std::int64_t size, double lr, double eps);
   void step(float* params, const float* grad);
+  void set_learning_rate(double lr) { lr_ = static_cast<float>(lr); }  // a schedule's value
   Eigen::VectorXf& exp_avg() { return m_; }
   Eigen::VectorXf& exp_avg_sq() { return v_; }
   std::int64_t& steps() { return t_; }
@@ -50,8 +51,10 @@ PpoLosses ppo_gradient_autograd(ActorCritic& policy, const Eigen::Ref<const Eige
 class Ppo {
  public:
   Ppo(ActorCritic& policy, const PpoConfig& config);
-  // One update from a full buffer; the minibatch order comes from `rng`.
-  PpoLosses update(const RolloutBuffer& buffer, std::mt19937_64& rng);
+  // One update from a full buffer; the minibatch order comes from `rng`. progress_remaining
+  // (rl/ppo_schedule.hpp: 1 - timesteps / budget) sets the scheduled learning rate and clip
+  // range; constant schedules ignore it.
+  PpoLosses update(const RolloutBuffer& buffer, std::mt19937_64& rng, double progress_remaining);
   FlatAdam& optimizer() { return adam_; }
 
  private:

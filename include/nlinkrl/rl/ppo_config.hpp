@@ -7,13 +7,15 @@
 namespace nlinkrl {
 
 struct PpoConfig {
-  double learning_rate = 5e-4;  // constant
+  double learning_rate = 5e-4;
+  std::string lr_schedule = "constant";    // or "linear": learning_rate x (1 - timesteps / budget)
   int n_steps = 0;              // rollout length per copy; 0 = max episode length (paper)
   int batch_size = 64;          // minibatch
   int n_epochs = 10;
   double gamma = 0.99;          // discount
   double gae_lambda = 0.95;     // GAE lambda
   double clip_range = 0.2;      // epsilon of the clipped surrogate
+  std::string clip_schedule = "constant";  // or "linear", as lr_schedule
   double ent_coef = 0.0;
   double vf_coef = 0.5;
   double max_grad_norm = 0.5;
