@@ -39,18 +39,25 @@ std::vector<Field> fields(TrainConfig& c) {
   out.push_back({"task", "n_test", &c.eval.n_test});
   std::vector<Field> rest{
       {"ppo", "learning_rate", &c.ppo.learning_rate},
+      {"ppo", "lr_schedule", &c.ppo.lr_schedule},
       {"ppo", "n_steps", &c.ppo.n_steps},
       {"ppo", "batch_size", &c.ppo.batch_size},
       {"ppo", "n_epochs", &c.ppo.n_epochs},
       {"ppo", "gamma", &c.ppo.gamma},
       {"ppo", "gae_lambda", &c.ppo.gae_lambda},
       {"ppo", "clip_range", &c.ppo.clip_range},
+      {"ppo", "clip_schedule", &c.ppo.clip_schedule},
       {"ppo", "ent_coef", &c.ppo.ent_coef},
       {"ppo", "vf_coef", &c.ppo.vf_coef},
       {"ppo", "max_grad_norm", &c.ppo.max_grad_norm},
       {"ppo", "adam_eps", &c.ppo.adam_eps},
       {"ppo", "log_std_init", &c.ppo.log_std_init},
       {"ppo", "hidden", &c.ppo.hidden},
+      {"ppo", "actor_layers", &c.ppo.actor_layers},
+      {"ppo", "actor_hidden", &c.ppo.actor_hidden},
+      {"ppo", "critic_layers", &c.ppo.critic_layers},
+      {"ppo", "critic_hidden", &c.ppo.critic_hidden},
+      {"ppo", "activation", &c.ppo.activation},
       {"ppo", "normalize_advantage", &c.ppo.normalize_advantage},
       {"ppo", "backend", &c.ppo.backend},
       {"ppo", "normalize_obs", &c.ppo.normalize_obs},
@@ -265,6 +272,21 @@ void TrainConfig::validate() const {
   require(p.log_std_init >= -20 && p.log_std_init <= 5,
           fmt::format("ppo.log_std_init must be in -20..5, got {}", p.log_std_init));
   require(p.hidden >= 1 && p.hidden <= 4096, fmt::format("ppo.hidden must be in 1..4096, got {}", p.hidden));
+  // Depth 1..8: eight hidden layers of 4096 are already over 10^8 weights per network.
+  const auto network = [](const char* name, int layers, int width) {
+    require(layers >= 1 && layers <= 8, fmt::format("ppo.{}_layers must be in 1..8, got {}", name, layers));
+    require(width >= 0 && width <= 4096, fmt::format("ppo.{}_hidden must be in 0..4096 (0: hidden), got {}", name, width));
+  };
+  network("actor", p.actor_layers, p.actor_hidden);
+  network("critic", p.critic_layers, p.critic_hidden);
+  require(p.activation == "tanh" || p.activation == "relu",
+          fmt::format("ppo.activation must be tanh or relu, got '{}'", p.activation));
+  const auto schedule = [](const char* name, const std::string& value) {
+    require(value == "constant" || value == "linear",
+            fmt::format("ppo.{} must be constant or linear, got '{}'", name, value));
+  };
+  schedule("lr_schedule", p.lr_schedule);
+  schedule("clip_schedule", p.clip_schedule);
   require(p.backend == "eigen" || p.backend == "torch",
           fmt::format("ppo.backend must be eigen or torch, got '{}'", p.backend));
   require(eval.reward_threshold <= 1, fmt::format("eval.reward_threshold must be <= 1, got {}", eval.reward_threshold));

@@ -27,6 +27,7 @@
 #include "nlinkrl/rl/actor_export.hpp"
 #include "nlinkrl/rl/obs_normalizer.hpp"
 #include "nlinkrl/rl/ppo.hpp"
+#include "nlinkrl/rl/ppo_schedule.hpp"
 #include "nlinkrl/rl/reward_scaler.hpp"
 #include "nlinkrl/train/eval_seeds.hpp"
 #include "nlinkrl/train/progress_row.hpp"
@@ -145,7 +146,7 @@ class TrainingRun {
         budget_(config.budget()),
         action_name_(config.discrete() ? "discrete" : "continuous"),
         envs_(model_, K_, config.seed),
-        policy_(D_, config.ppo.hidden, config.discrete(), config.ppo.log_std_init, config.seed),
+        policy_(D_, NetworkShape::of(config.ppo), config.discrete(), config.ppo.log_std_init, config.seed),
         ppo_(policy_, config.ppo),
         buffer_(n_steps_, K_, D_, 1),
         curriculum_(make_curriculum(config.curriculum, model_.links())),
@@ -342,7 +343,8 @@ class TrainingRun {
 
   PpoLosses update() {
     const auto t_update = std::chrono::steady_clock::now();
-    const PpoLosses losses = ppo_.update(buffer_, rng_shuffle_);
+    // The schedules follow the timesteps done, a counter of the resume state.
+    const PpoLosses losses = ppo_.update(buffer_, rng_shuffle_, progress_remaining(loop_.timesteps, budget_));
     update_s_ += seconds_since(t_update);
     require_finite_training(losses.loss, policy_.params().data_ptr<float>(),
                             static_cast<std::size_t>(policy_.params().numel()), loop_.timesteps,
@@ -402,6 +404,7 @@ class TrainingRun {
     auto m = policy_meta(model_, "ppo", action_name_, protocol_.n_test);
     m["task"]["n_learn"] = config_.n_learn;
     if (obs_norm_) record_obs_normalization(m);
+    record_network(m, policy_.shape());
     m["timesteps"] = loop_.timesteps;
     m["seed"] = config_.seed;
     record_test_error(m, config_.test_error());
