@@ -11,6 +11,8 @@
 #include <sstream>
 
 #include <catch2/catch.hpp>
+#include <fmt/format.h>
+#include <toml++/toml.h>
 
 #include "cli_run.hpp"
 #include "nlinkrl/io/checkpoint_manager.hpp"
@@ -361,6 +363,16 @@ TEST_CASE("presets/paper.toml is the default bit for bit; presets/robust.toml lo
   const TrainConfig robust = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust.toml"}, 3);
   CHECK(robust.ppo.normalize_obs);
   CHECK(robust.eval.trigger == "every");
+  CHECK(robust.eval.confirm_sets == 5);
+  // The held-out sweeps run the preset's values (a sweep spec has no preset): they must not drift.
+  for (const int links : {2, 3}) {
+    const std::string spec = fmt::format("{}/tools/experiments/robust_heldout_{}link.toml", NLINKRL_SOURCE_DIR, links);
+    std::ostringstream fixed;
+    fixed << *toml::parse_file(spec)["fixed"].as_table();
+    INFO(spec);
+    CHECK(TrainConfig::from_toml_string(fixed.str(), spec).to_toml() ==
+          TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust.toml"}, links).to_toml());
+  }
   // Through the binary (which finds presets/ itself): the same run, config.toml and policy.
   REQUIRE(test::run_cli("train --preset paper --seed 4 --max-steps 2560 --quiet --out " + dir + "/p").code == 0);
   REQUIRE(test::run_cli("train --seed 4 --max-steps 2560 --quiet --out " + dir + "/d").code == 0);

@@ -374,11 +374,12 @@ def cmd_run(args):
     nlinkrl = check_binary(args.nlinkrl)
     if args.links < 1:
         raise TuneError(f"--links must be >= 1, got {args.links}")
-    if args.trials < 0 or args.jobs < 1:
-        raise TuneError("--trials must be >= 0 and --jobs >= 1")
+    if args.trials < 0 or args.jobs < 1 or args.startup_trials < 0:
+        raise TuneError("--trials and --startup-trials must be >= 0 and --jobs >= 1")
     if args.max_steps is not None and args.max_steps < 1:
         raise TuneError(f"--max-steps must be >= 1, got {args.max_steps}")
     space, fixed = load_space(args.space, optuna, args.max_steps)
+    start_params = enqueued_params(args.enqueue, space) if args.enqueue else None
     dry_check(nlinkrl, args.links, space, fixed)  # before anything is written
     out = Path(args.out).absolute()  # trials record their run dirs: valid from any working directory
     try:
@@ -387,12 +388,13 @@ def cmd_run(args):
         raise TuneError(f"cannot make {out}: {e.strerror}")
     journal = Path(args.journal) if args.journal else out / JOURNAL
 
-    sampler = optuna.samplers.TPESampler(seed=args.sampler_seed, constant_liar=True)
+    sampler = optuna.samplers.TPESampler(seed=args.sampler_seed, constant_liar=True,
+                                         n_startup_trials=args.startup_trials)
     study = open_study(optuna, journal, args.study, sampler)
     check_settings(study, journal, {"links": args.links, "seeds": seeds, "max_steps": args.max_steps, "fixed": fixed})
     fail_stale(optuna, study)
-    if args.enqueue:
-        enqueue_start(study, args.enqueue, space)
+    if start_params is not None:
+        study.enqueue_trial(start_params, user_attrs={"enqueued_from": str(args.enqueue)}, skip_if_exists=True)
 
     def on_term(signum, frame):
         raise Interrupted()
@@ -513,9 +515,9 @@ def cmd_run(args):
 
 # ---------------------------------------------------------------- best, trials
 
-def enqueue_start(study, path, space):
-    """Queue a known config (a TOML fragment, e.g. a preset) as the next trial: its values for
-    the space's keys, each inside its distribution. Once per study (skip_if_exists)."""
+def enqueued_params(path, space):
+    """--enqueue: a known config (a TOML fragment, e.g. a preset) to run as the next trial, once
+    per study (skip_if_exists): its values for the space's keys, each inside its distribution."""
     try:
         with open(path, "rb") as f:
             doc = tomllib.load(f)
@@ -538,7 +540,7 @@ def enqueue_start(study, path, space):
             if not inside:
                 raise TuneError(f"--enqueue {path}: {name} = {value!r} is outside its range in the search space")
             params[name] = value
-    study.enqueue_trial(params, user_attrs={"enqueued_from": str(path)}, skip_if_exists=True)
+    return params
 
 
 def study_for_reading(args):
@@ -608,6 +610,8 @@ def main(argv=None):
     r.add_argument("--nlinkrl", default=str(DEFAULT_NLINKRL), help="the nlinkrl binary (default build/nlinkrl)")
     r.add_argument("--sampler-seed", type=int, help="TPE sampler seed (default: random; give each process its own)")
     r.add_argument("--max-failures", type=int, default=5, help="stop after this many failed trials in a row (default 5)")
+    r.add_argument("--startup-trials", type=int, default=10,
+                   help="random trials before TPE models the results (default 10, Optuna's)")
     r.add_argument("--enqueue", metavar="TOML",
                    help="queue this config's values (keys of the space) as the next trial, once per study")
     r.add_argument("--keep-checkpoints", action="store_true", help="keep each training's checkpoints/ (default: removed)")

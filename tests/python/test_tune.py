@@ -253,6 +253,21 @@ exec '{nl}' "$@"
         d = subprocess.run([nl, "train", "--config", str(tmp / "best.toml"), "--links", "1", "--max-steps", "-1",
                             "--out", str(tmp / "x"), "--quiet"], capture_output=True, text=True)
         check(d.returncode == 2 and "max_steps (-1)" in d.stderr, f"nlinkrl accepts the best fragment as a config ({d.stderr.strip()})")
+        # --enqueue: a known config runs first (once per study); one outside the space is refused.
+        enq, start_cfg = tmp / "enq", tmp / "start.toml"
+        start_cfg.write_text("[ppo]\nn_epochs = 3\nhidden = 16\n")
+        (tmp / "outside.toml").write_text("[ppo]\nhidden = 64\n")
+        one_line_error(tune("run", enq, *base, "--trials", 1, "--enqueue", tmp / "outside.toml"),
+                       "an enqueued value outside the space", "ppo.hidden = 64 is outside its range")
+        for _ in range(2):
+            r = tune("run", enq, *base, "--trials", 1, "--startup-trials", 0, "--enqueue", start_cfg)
+            check(r.returncode == 0, f"a run with --enqueue and --startup-trials 0 completes ({r.stderr.strip()})")
+        study = optuna.load_study(study_name="tune", storage=optuna.storages.JournalStorage(
+            optuna.storages.JournalFileStorage(str(enq / "journal.log"))))
+        first, second = study.trials[0], study.trials[1]
+        check(first.params["ppo.n_epochs"] == 3 and first.params["ppo.hidden"] == 16
+              and "enqueued_from" in first.user_attrs and "enqueued_from" not in second.user_attrs,
+              f"the enqueued config is trial 0 and is not queued again: {first.params} / {second.user_attrs.keys()}")
     print(f"python_tune: {'FAILED: ' + '; '.join(failures) if failures else 'passed'} ({time.monotonic() - t0:.1f} s)")
     return 1 if failures else 0
 
