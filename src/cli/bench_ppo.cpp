@@ -10,6 +10,7 @@
 #include "nlinkrl/env/pendulum_batch.hpp"
 #include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/rl/actor_controller.hpp"
+#include "nlinkrl/rl/obs_normalizer.hpp"
 #include "nlinkrl/rl/ppo.hpp"
 #include "nlinkrl/util/error.hpp"
 
@@ -33,8 +34,9 @@ Curriculum paper_curriculum(int links) {
 }
 
 // One rollout step as the trainer does it: observe, actor + critic, sample, step, reset;
-// with_curriculum: the paper's coefficients for this system updated before the step.
-void bench_rollout(benchmark::State& st, int links, bool with_curriculum = false) {
+// with_curriculum: the paper's coefficients for this system updated before the step;
+// normalized: the observation counted and normalised as ppo.normalize_obs does.
+void bench_rollout(benchmark::State& st, int links, bool with_curriculum = false, bool normalized = false) {
   const PendulumModel model = model_of(links);
   PendulumBatch envs(model, 1, 1);
   envs.reset_all();
@@ -46,6 +48,7 @@ void bench_rollout(benchmark::State& st, int links, bool with_curriculum = false
   const Curriculum cl = paper_curriculum(links);
   const long end = cl.schedule().end_step();
   SpringDampers sd;
+  ObsNormalizer normalizer(model.state_dim());
   long t = 0;
   for (auto _ : st) {
     if (with_curriculum) {
@@ -53,6 +56,10 @@ void bench_rollout(benchmark::State& st, int links, bool with_curriculum = false
       if (++t == end) t = 0;  // stay inside the decay: the costly phase
     }
     obs = envs.states().transpose().cast<float>();
+    if (normalized) {
+      normalizer.update(obs);
+      normalizer.normalize(obs);
+    }
     policy.actor_forward(obs, out);
     policy.critic_forward(obs, value);
     const double f = std::clamp(static_cast<double>(out(0, 0) + n(rng)), -1.0, 1.0) * model.task().force_max;
@@ -176,6 +183,9 @@ void register_ppo_benchmarks() {
   for (int links : {1, 2, 3}) {
     register_bench(fmt::format("ppo/rollout/links:{}", links), {{"bench", "rollout"}, {"links", links}, {"copies", 1}},
                    [links](benchmark::State& st) { bench_rollout(st, links); });
+    register_bench(fmt::format("ppo/rollout/links:{}/normalized", links),
+                   {{"bench", "rollout"}, {"links", links}, {"copies", 1}, {"normalize_obs", true}},
+                   [links](benchmark::State& st) { bench_rollout(st, links, false, true); });
   }
   for (bool autograd : {false, true})
     register_bench(fmt::format("ppo/minibatch_update/{}", autograd ? "torch" : "eigen"),

@@ -14,7 +14,10 @@ template <class T>
 void RunningMeanStd::update_batch(const T* x, int n) {
   // np.mean and np.var(ddof=0) of the batch, summed in sample order (deterministic).
   const int d = dim();
-  std::vector<double> bm(static_cast<size_t>(d), 0.0), bv(static_cast<size_t>(d), 0.0);
+  std::vector<double>& bm = batch_mean_;  // scratch kept across calls: a rollout step allocates nothing
+  std::vector<double>& bv = batch_var_;
+  bm.assign(static_cast<size_t>(d), 0.0);
+  bv.assign(static_cast<size_t>(d), 0.0);
   for (int j = 0; j < d; ++j) {
     double s = 0;
     for (int i = 0; i < n; ++i) s += static_cast<double>(x[static_cast<size_t>(i) * d + j]);

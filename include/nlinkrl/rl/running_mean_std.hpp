@@ -44,6 +44,7 @@ class RunningMeanStd {
 
   std::vector<double> mean_, var_;
   double count_ = kInitialCount;
+  std::vector<double> batch_mean_, batch_var_;  // update()'s scratch, not part of the state
 };
 
 }  // namespace nlinkrl
