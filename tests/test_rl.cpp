@@ -21,6 +21,39 @@ void fill(RolloutBuffer& b, const std::vector<double>& rewards, const std::vecto
     b.add(&rewards[t], &starts[t], &values[t], &lp);
   }
 }
+
+// The analytic gradient and LibTorch autograd's on one minibatch of 64: the actor's output
+// layer scaled by 50 (a non-trivial output and ratios on both sides of the clip), states of
+// `obs_scale`, entropy bonus 0.01.
+struct GradientPair {
+  Eigen::MatrixXf obs;
+  PpoLosses analytic, autograd;
+  Eigen::VectorXf g_eigen, g_torch;
+};
+GradientPair gradient_pair(ActorCritic& ac, bool discrete, float obs_scale) {
+  {
+    torch::NoGradGuard g;
+    ac.weight(ac.actor_layers().back()).mul_(50);
+  }
+  const int B = 64;
+  std::mt19937_64 rng(2);
+  std::normal_distribution<float> n(0.0f, 1.0f);
+  GradientPair r;
+  r.obs.resize(ac.obs_dim(), B);
+  std::vector<float> act(B), old(B), adv(B), ret(B);
+  for (int i = 0; i < r.obs.size(); ++i) r.obs.data()[i] = obs_scale * n(rng);
+  for (int i = 0; i < B; ++i) {
+    act[i] = discrete ? static_cast<float>(i % 2) : n(rng);
+    old[i] = (discrete ? -0.7f : -1.2f) + 0.3f * n(rng);
+    adv[i] = n(rng);
+    ret[i] = n(rng);
+  }
+  PpoConfig c;
+  c.ent_coef = 0.01;
+  r.analytic = ppo_gradient(ac, r.obs, act.data(), old.data(), adv.data(), ret.data(), c, r.g_eigen);
+  r.autograd = ppo_gradient_autograd(ac, r.obs, act.data(), old.data(), adv.data(), ret.data(), c, r.g_torch);
+  return r;
+}
 }  // namespace
 
 TEST_CASE("GAE matches hand-computed advantages and returns", "[rl][gae]") {
@@ -110,27 +143,7 @@ TEST_CASE("Adam on the flat vector follows torch.optim.Adam", "[rl][ppo]") {
 TEST_CASE("analytic PPO gradients equal LibTorch autograd's", "[rl][ppo]") {
   for (bool discrete : {false, true}) {
     ActorCritic ac(6, 64, discrete, -0.2, 11);
-    {  // a non-trivial actor output layer and ratios on both sides of the clip
-      torch::NoGradGuard g;
-      ac.weight(ac.actor_layers()[2]).mul_(50);
-    }
-    const int B = 64;
-    std::mt19937_64 rng(2);
-    std::normal_distribution<float> n(0.0f, 1.0f);
-    Eigen::MatrixXf obs(6, B);
-    std::vector<float> act(B), old(B), adv(B), ret(B);
-    for (int i = 0; i < obs.size(); ++i) obs.data()[i] = 0.2f * n(rng);
-    for (int i = 0; i < B; ++i) {
-      act[i] = discrete ? static_cast<float>(i % 2) : n(rng);
-      old[i] = (discrete ? -0.7f : -1.2f) + 0.3f * n(rng);
-      adv[i] = n(rng);
-      ret[i] = n(rng);
-    }
-    PpoConfig c;
-    c.ent_coef = 0.01;
-    Eigen::VectorXf g_eigen, g_torch;
-    const auto a = ppo_gradient(ac, obs, act.data(), old.data(), adv.data(), ret.data(), c, g_eigen);
-    const auto b = ppo_gradient_autograd(ac, obs, act.data(), old.data(), adv.data(), ret.data(), c, g_torch);
+    const auto [obs, a, b, g_eigen, g_torch] = gradient_pair(ac, discrete, 0.2f);
     INFO("discrete = " << discrete);
     CHECK(a.loss == Approx(b.loss).epsilon(1e-4));
     CHECK(a.clip_fraction == Approx(b.clip_fraction));
@@ -234,27 +247,7 @@ TEST_CASE("analytic PPO gradients equal autograd's for every activation and dept
         CHECK(ac.params().numel() == actor_params + critic_params + (discrete ? 0 : 1));
         REQUIRE(ac.actor_layers().size() == static_cast<size_t>(depth + 1));
         REQUIRE(ac.critic_layers().size() == static_cast<size_t>(cdepth + 1));
-        {  // a non-trivial actor output layer and ratios on both sides of the clip
-          torch::NoGradGuard g;
-          ac.weight(ac.actor_layers().back()).mul_(50);
-        }
-        const int B = 64;
-        std::mt19937_64 rng(2);
-        std::normal_distribution<float> n(0.0f, 1.0f);
-        Eigen::MatrixXf obs(6, B);
-        std::vector<float> act_(B), old(B), adv(B), ret(B);
-        for (int i = 0; i < obs.size(); ++i) obs.data()[i] = 0.5f * n(rng);
-        for (int i = 0; i < B; ++i) {
-          act_[i] = discrete ? static_cast<float>(i % 2) : n(rng);
-          old[i] = (discrete ? -0.7f : -1.2f) + 0.3f * n(rng);
-          adv[i] = n(rng);
-          ret[i] = n(rng);
-        }
-        PpoConfig c;
-        c.ent_coef = 0.01;
-        Eigen::VectorXf g_eigen, g_torch;
-        const auto a = ppo_gradient(ac, obs, act_.data(), old.data(), adv.data(), ret.data(), c, g_eigen);
-        const auto b = ppo_gradient_autograd(ac, obs, act_.data(), old.data(), adv.data(), ret.data(), c, g_torch);
+        const auto [obs, a, b, g_eigen, g_torch] = gradient_pair(ac, discrete, 0.5f);
         CHECK(a.loss == Approx(b.loss).epsilon(1e-4));
         CHECK(a.clip_fraction == Approx(b.clip_fraction));
         CHECK(a.clip_fraction > 0.05);  // the clip is exercised

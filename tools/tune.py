@@ -102,15 +102,20 @@ def seeds_text(seeds):
 RESERVED = {"model.links": "--links", "run.seed": "--seeds"}
 
 
-def load_space(path, optuna, max_steps):
-    """The space file -> ({name: distribution}, {name: fixed value}), names 'section.key'."""
+def read_toml(path, what):
+    """A TOML file as a dict; TuneError naming `what` (e.g. 'the space file') if it cannot be read."""
     try:
         with open(path, "rb") as f:
-            doc = tomllib.load(f)
+            return tomllib.load(f)
     except OSError as e:
-        raise TuneError(f"cannot read the space file {path}: {e.strerror}")
+        raise TuneError(f"cannot read {what} {path}: {e.strerror}")
     except tomllib.TOMLDecodeError as e:
-        raise TuneError(f"{path}: {e}")
+        raise TuneError(f"{what} {path}: {e}")
+
+
+def load_space(path, optuna, max_steps):
+    """The space file -> ({name: distribution}, {name: fixed value}), names 'section.key'."""
+    doc = read_toml(path, "the space file")
     extra = set(doc) - {"space", "fixed"}
     if extra:
         raise TuneError(f"{path}: unknown table [{sorted(extra)[0]}] (expected [space.<section>] and [fixed.<section>])")
@@ -138,6 +143,28 @@ def load_space(path, optuna, max_steps):
     if not space:
         raise TuneError(f"{path}: no [space.<section>] key to tune")
     return space, fixed
+
+
+def enqueued_params(path, space):
+    """--enqueue: a known config (a TOML fragment, e.g. a preset) to run as the next trial, once
+    per study (skip_if_exists): its values for the space's keys, each inside its distribution."""
+    doc = read_toml(path, "--enqueue")
+    params = {}
+    for section, table in doc.items():
+        if not isinstance(table, dict):
+            raise TuneError(f"--enqueue {path}: '{section}' must be a table of keys")
+        for key, value in table.items():
+            name = f"{section}.{key}"
+            if name not in space:
+                raise TuneError(f"--enqueue {path}: {name} is not a key of the search space")
+            try:
+                inside = space[name]._contains(space[name].to_internal_repr(value))
+            except (ValueError, TypeError):  # a categorical's unknown choice
+                inside = False
+            if not inside:
+                raise TuneError(f"--enqueue {path}: {name} = {value!r} is outside its range in the search space")
+            params[name] = value
+    return params
 
 
 def distribution(spec, at, D):
@@ -514,34 +541,6 @@ def cmd_run(args):
 
 
 # ---------------------------------------------------------------- best, trials
-
-def enqueued_params(path, space):
-    """--enqueue: a known config (a TOML fragment, e.g. a preset) to run as the next trial, once
-    per study (skip_if_exists): its values for the space's keys, each inside its distribution."""
-    try:
-        with open(path, "rb") as f:
-            doc = tomllib.load(f)
-    except OSError as e:
-        raise TuneError(f"cannot read --enqueue {path}: {e.strerror}")
-    except tomllib.TOMLDecodeError as e:
-        raise TuneError(f"--enqueue {path}: {e}")
-    params = {}
-    for section, table in doc.items():
-        if not isinstance(table, dict):
-            raise TuneError(f"--enqueue {path}: '{section}' must be a table of keys")
-        for key, value in table.items():
-            name = f"{section}.{key}"
-            if name not in space:
-                raise TuneError(f"--enqueue {path}: {name} is not a key of the search space")
-            try:
-                inside = space[name]._contains(space[name].to_internal_repr(value))
-            except (ValueError, TypeError):  # a categorical's unknown choice
-                inside = False
-            if not inside:
-                raise TuneError(f"--enqueue {path}: {name} = {value!r} is outside its range in the search space")
-            params[name] = value
-    return params
-
 
 def study_for_reading(args):
     optuna = import_optuna()
