@@ -66,15 +66,27 @@ find_path(MUJOCO_INCLUDE_DIR NAMES mujoco/mujoco.h)
 set(NLINKRL_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter
   -Wno-maybe-uninitialized)  # GCC 12 false positives inside its AVX-512 intrinsics
 
-# The build is split by what a file includes: the LibTorch headers take a 600 MB precompiled
+# The build is split by what a file includes: the LibTorch headers take a 470 MB precompiled
 # header, whose loading alone costs more than compiling a file that needs only Eigen. So the
-# precompiled <torch/torch.h> is used only by the files that include LibTorch (directly or
-# through io/policy_file.hpp, rl/actor_critic.hpp, rl/actor_export.hpp, io/lqr_policy.hpp):
-# the *_TORCH lists below. A file on the wrong list still builds, only slower.
+# precompiled LibTorch header is used only by the targets and files that include LibTorch
+# (directly or through io/policy_file.hpp, rl/actor_critic.hpp, rl/actor_export.hpp,
+# io/lqr_policy.hpp): the *_TORCH lists below. A file on the wrong list still builds, only slower.
+#
+# A clean build compiles each target as a few combined ("unity") files: loading the header
+# costs ~5 s per file and the same Eigen/LibTorch/Catch2 templates were instantiated in every
+# file, so 100 files took 11 min on 2 cores. Inside a combined file of a LibTorch target every
+# file takes the precompiled header (it is loaded once per combined file anyway). A unity build
+# changes no value: the code is the same and no flag differs (-ffp-contract=off everywhere, no
+# fast-math), as tools/bit_identity.sh shows. NLINKRL_UNITY_BUILD=OFF builds file by file, for
+# quick rebuilds while editing one file.
+option(NLINKRL_UNITY_BUILD "compile each target as a few combined source files (faster clean build)" ON)
 
 # Marks every file of `sources` whose name (without extension) is not in `torch_files` as
-# built without the precompiled LibTorch header.
+# built without the precompiled LibTorch header (file-by-file builds only).
 function(nlinkrl_skip_pch sources torch_files)
+  if(NLINKRL_UNITY_BUILD)
+    return()
+  endif()
   foreach(src IN LISTS sources)
     get_filename_component(name ${src} NAME_WE)
     if(NOT name IN_LIST torch_files)
@@ -83,15 +95,44 @@ function(nlinkrl_skip_pch sources torch_files)
   endforeach()
 endfunction()
 
+# Compiles `target` as combined files of `batch` sources each (when NLINKRL_UNITY_BUILD is on).
+function(nlinkrl_unity target batch)
+  if(NLINKRL_UNITY_BUILD)
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${batch})
+  endif()
+endfunction()
+
+if(NLINKRL_NATIVE)
+  set(NLINKRL_ISA_NAME "native")
+elseif(NLINKRL_ISA)
+  set(NLINKRL_ISA_NAME "${NLINKRL_ISA}")
+else()
+  set(NLINKRL_ISA_NAME "portable")
+endif()
+# Version, build type, ISA and the source tree's tools/ and presets/ folders, for --version,
+# policy metadata and finding the drawing scripts of a build that is not installed.
+configure_file(cmake/build_info.hpp.in ${CMAKE_BINARY_DIR}/generated/nlinkrl/build_info.hpp @ONLY)
+
 # Parts without LibTorch: util, env, curriculum, eval, config.
 file(GLOB_RECURSE NLINKRL_CORE_SOURCES CONFIGURE_DEPENDS
   src/util/*.cpp src/env/*.cpp src/curriculum/*.cpp src/eval/*.cpp src/config/*.cpp)
 list(REMOVE_ITEM NLINKRL_CORE_SOURCES ${CMAKE_SOURCE_DIR}/src/util/threads.cpp)
 add_library(nlinkrl_core STATIC ${NLINKRL_CORE_SOURCES})
 # The layers' tanh loop vectorises only if its select may evaluate both sides; that changes no
-# value (it is not -ffast-math: no reassociation, no contraction).
-set_source_files_properties(src/util/fixed_dense.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
-target_include_directories(nlinkrl_core PUBLIC include)
+# value (it is not -ffast-math: no reassociation, no contraction). The kernels start on 64-byte
+# lines with no branch across a 32-byte window (Intel's jump-erratum mitigation): with the same
+# machine code their speed had moved by 5-15 % with where the linker put them.
+set(NLINKRL_KERNEL_OPTIONS -fno-trapping-math -falign-functions=64)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    list(APPEND NLINKRL_KERNEL_OPTIONS -Wa,-mbranches-within-32B-boundaries)
+  elseif(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    list(APPEND NLINKRL_KERNEL_OPTIONS -mbranches-within-32B-boundaries)
+  endif()
+endif()
+set_source_files_properties(src/util/fixed_dense.cpp PROPERTIES COMPILE_OPTIONS "${NLINKRL_KERNEL_OPTIONS}")
+target_include_directories(nlinkrl_core PUBLIC include ${CMAKE_BINARY_DIR}/generated)
+nlinkrl_unity(nlinkrl_core 8)
 target_compile_options(nlinkrl_core PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl_core PUBLIC Eigen3::Eigen fmt::fmt tomlplusplus::tomlplusplus
   nlohmann_json::nlohmann_json)
@@ -101,10 +142,11 @@ file(GLOB_RECURSE NLINKRL_TORCH_SOURCES CONFIGURE_DEPENDS src/io/*.cpp src/rl/*.
 add_library(nlinkrl_torch STATIC ${NLINKRL_TORCH_SOURCES} src/util/threads.cpp)
 target_include_directories(nlinkrl_torch PUBLIC include)
 target_compile_options(nlinkrl_torch PRIVATE ${NLINKRL_WARNINGS})
-# Policy metadata records the version: the one of project(VERSION), written nowhere else.
-set_source_files_properties(src/train/trainer.cpp PROPERTIES COMPILE_DEFINITIONS "NLINKRL_VERSION=\"${PROJECT_VERSION}\"")
 target_link_libraries(nlinkrl_torch PUBLIC nlinkrl_core ${TORCH_LIBRARIES})
-target_precompile_headers(nlinkrl_torch PRIVATE <torch/torch.h> <torch/script.h>)
+# Only what the code uses (TorchScript modules, tensors, autograd, the Adam of test_rl.cpp):
+# <torch/torch.h> would add torch::nn and the data loaders, +3 s in every file that loads it.
+target_precompile_headers(nlinkrl_torch PRIVATE <torch/script.h> <torch/optim/adam.h> <torch/utils.h>)
+nlinkrl_unity(nlinkrl_torch 6)
 # rl's rollout buffer and normalisers need no LibTorch header.
 set(NLINKRL_LIB_TORCH actor_controller actor_critic actor_export ppo  # rl
     checkpoint_manager lqr_policy opened_policy policy_controller policy_file  # io
@@ -116,16 +158,10 @@ file(GLOB_RECURSE NLINKRL_SWEEP_SOURCES CONFIGURE_DEPENDS src/sweep/*.cpp)
 add_library(nlinkrl_sweep STATIC ${NLINKRL_SWEEP_SOURCES})
 target_compile_options(nlinkrl_sweep PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl_sweep PUBLIC nlinkrl_torch)
+nlinkrl_unity(nlinkrl_sweep 8)
 
 
-# `nlinkrl --version`: the version, the git commit (re-read at every build), build type and ISA.
-if(NLINKRL_NATIVE)
-  set(NLINKRL_ISA_NAME "native")
-elseif(NLINKRL_ISA)
-  set(NLINKRL_ISA_NAME "${NLINKRL_ISA}")
-else()
-  set(NLINKRL_ISA_NAME "portable")
-endif()
+# `nlinkrl --version`: the git commit, re-read at every build.
 add_custom_target(nlinkrl_git_commit
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUT=${CMAKE_BINARY_DIR}/git_commit.cpp
           -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake
@@ -136,12 +172,10 @@ set(NLINKRL_CLI_TORCH animate bench_ppo eval lqr policy_options zone)
 nlinkrl_skip_pch("${NLINKRL_CLI_SOURCES}" "${NLINKRL_CLI_TORCH}")
 add_executable(nlinkrl ${NLINKRL_CLI_SOURCES} ${CMAKE_BINARY_DIR}/git_commit.cpp)
 add_dependencies(nlinkrl nlinkrl_git_commit)
-set_source_files_properties(src/cli/main.cpp PROPERTIES COMPILE_DEFINITIONS
-  "NLINKRL_VERSION=\"${PROJECT_VERSION}\";NLINKRL_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\";NLINKRL_ISA_NAME=\"${NLINKRL_ISA_NAME}\"")
-set_source_files_properties(${CMAKE_BINARY_DIR}/git_commit.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
-# The drawing scripts of a build that is not installed: the source tree configured here.
-set_source_files_properties(src/cli/tool_script.cpp PROPERTIES COMPILE_DEFINITIONS "NLINKRL_TOOLS_DIR=\"${CMAKE_SOURCE_DIR}/tools\"")
-set_source_files_properties(src/cli/preset.cpp PROPERTIES COMPILE_DEFINITIONS "NLINKRL_PRESETS_DIR=\"${CMAKE_SOURCE_DIR}/presets\"")
+# Regenerated when the commit changes: compiled on its own, so that recompiles one line.
+set_source_files_properties(${CMAKE_BINARY_DIR}/git_commit.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON
+  SKIP_UNITY_BUILD_INCLUSION ON)
+nlinkrl_unity(nlinkrl 8)
 target_compile_options(nlinkrl PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl PRIVATE nlinkrl_sweep CLI11::CLI11 benchmark::benchmark)
 target_precompile_headers(nlinkrl REUSE_FROM nlinkrl_torch)
@@ -157,20 +191,29 @@ file(GLOB NLINKRL_TEST_SOURCES CONFIGURE_DEPENDS tests/*.cpp)
 set(NLINKRL_TEST_TORCH test_cli test_fast_forward test_io test_lqr test_net_options test_normalizer test_reliability
     test_rl test_train test_zone)
 nlinkrl_skip_pch("${NLINKRL_TEST_SOURCES}" "${NLINKRL_TEST_TORCH}")
-add_executable(nlinkrl_tests ${NLINKRL_TEST_SOURCES})
-target_compile_options(nlinkrl_tests PRIVATE ${NLINKRL_WARNINGS})
-target_link_libraries(nlinkrl_tests PRIVATE nlinkrl_sweep Catch2::Catch2)
+# The test files compile as an object library, so they need not wait for the `nlinkrl` binary
+# that the CLI tests run: only the link of nlinkrl_tests does.
+add_library(nlinkrl_test_objects OBJECT ${NLINKRL_TEST_SOURCES})
+# main.cpp is Catch2's own runner (CATCH_CONFIG_MAIN), none of our code: unoptimised it
+# compiles in half the time (and, having its own options, on its own).
+set_source_files_properties(tests/main.cpp PROPERTIES COMPILE_OPTIONS -O0 SKIP_PRECOMPILE_HEADERS ON)
+target_compile_options(nlinkrl_test_objects PRIVATE ${NLINKRL_WARNINGS})
+target_link_libraries(nlinkrl_test_objects PUBLIC nlinkrl_sweep Catch2::Catch2)
 # src/ for the headers private to a part that its tests check (e.g. rl/ppo_loss.hpp).
-target_include_directories(nlinkrl_tests PRIVATE ${CMAKE_SOURCE_DIR}/src)
-target_precompile_headers(nlinkrl_tests REUSE_FROM nlinkrl_torch)
-target_compile_definitions(nlinkrl_tests PRIVATE
+target_include_directories(nlinkrl_test_objects PRIVATE ${CMAKE_SOURCE_DIR}/src)
+target_precompile_headers(nlinkrl_test_objects REUSE_FROM nlinkrl_torch)
+nlinkrl_unity(nlinkrl_test_objects 7)
+target_compile_definitions(nlinkrl_test_objects PRIVATE
   NLINKRL_SOURCE_DIR="${CMAKE_SOURCE_DIR}" NLINKRL_BINARY="$<TARGET_FILE:nlinkrl>")
-add_dependencies(nlinkrl_tests nlinkrl)
 if(MUJOCO_LIBRARY AND MUJOCO_INCLUDE_DIR)
-  target_link_libraries(nlinkrl_tests PRIVATE ${MUJOCO_LIBRARY})
-  target_include_directories(nlinkrl_tests PRIVATE ${MUJOCO_INCLUDE_DIR})
-  target_compile_definitions(nlinkrl_tests PRIVATE NLINKRL_HAVE_MUJOCO=1)
+  target_link_libraries(nlinkrl_test_objects PUBLIC ${MUJOCO_LIBRARY})
+  target_include_directories(nlinkrl_test_objects PRIVATE ${MUJOCO_INCLUDE_DIR})
+  target_compile_definitions(nlinkrl_test_objects PRIVATE NLINKRL_HAVE_MUJOCO=1)
 endif()
+add_executable(nlinkrl_tests $<TARGET_OBJECTS:nlinkrl_test_objects>)
+get_target_property(NLINKRL_TEST_LIBS nlinkrl_test_objects LINK_LIBRARIES)
+target_link_libraries(nlinkrl_tests PRIVATE ${NLINKRL_TEST_LIBS})
+add_dependencies(nlinkrl_tests nlinkrl)
 include(Catch)
 catch_discover_tests(nlinkrl_tests)
 
@@ -226,6 +269,7 @@ if(Python_FOUND AND pybind11_FOUND)
   set_target_properties(nlinkrl_python PROPERTIES OUTPUT_NAME _nlinkrl LIBRARY_OUTPUT_DIRECTORY ${NLINKRL_PYTHON_DIR})
   target_compile_options(nlinkrl_python PRIVATE ${NLINKRL_WARNINGS})
   target_link_libraries(nlinkrl_python PRIVATE nlinkrl_torch)
+  nlinkrl_unity(nlinkrl_python 8)
   configure_file(src/python/nlinkrl/__init__.py ${NLINKRL_PYTHON_DIR}/__init__.py COPYONLY)
   message(STATUS "nlinkrl Python module: ${NLINKRL_PYTHON_DIR} (${Python_EXECUTABLE})")
   set(NLINKRL_PYTHONPATH "PYTHONPATH=${CMAKE_BINARY_DIR}/python")

@@ -3,10 +3,12 @@
 #include <cmath>
 #include <random>
 
-#include <Eigen/Eigenvalues>
+#include <Eigen/Core>
 #include <catch2/catch.hpp>
 
 #include "nlinkrl/env/pendulum_batch.hpp"
+#include "batch_rows.hpp"
+#include "nlinkrl/util/eigenvalues.hpp"
 
 using namespace nlinkrl;
 
@@ -23,11 +25,7 @@ void set_state(PendulumBatch& b, int copy, const std::vector<double>& s) {
   for (size_t i = 0; i < s.size(); ++i) b.states()(copy, static_cast<int>(i)) = s[i];
 }
 
-std::vector<double> row(const PendulumBatch& b, int copy) {
-  std::vector<double> s(b.state_dim());
-  for (int i = 0; i < b.state_dim(); ++i) s[i] = b.states()(copy, i);
-  return s;
-}
+using test::state_row;
 
 }  // namespace
 
@@ -40,12 +38,12 @@ TEST_CASE("energy is conserved without force, friction or springs", "[env][physi
     if (links > 1) s[2] = -0.2;
     s[links + 1] = 0.1;              // cart moving
     set_state(batch, 0, s);
-    const double e0 = model.energy(row(batch, 0).data());
+    const double e0 = model.energy(state_row(batch, 0).data());
     const double zero = 0;
     double worst = 0;
     for (int step = 0; step < 500; ++step) {  // 10 s
       batch.integrate(&zero);
-      const double e = model.energy(row(batch, 0).data());
+      const double e = model.energy(state_row(batch, 0).data());
       worst = std::max(worst, std::abs(e - e0) / std::abs(e0));
     }
     INFO("links = " << links << ", worst relative drift = " << worst);
@@ -69,9 +67,7 @@ TEST_CASE("1-link upright linearisation has the closed-form unstable eigenvalue"
     dyn.derivative(sm.data(), &zero, nullptr, fm.data());
     for (int r = 0; r < d; ++r) J(r, i) = (fp[r] - fm[r]) / (2 * eps);
   }
-  Eigen::EigenSolver<Eigen::MatrixXd> es(J);
-  double lambda = -1e9;
-  for (int i = 0; i < d; ++i) lambda = std::max(lambda, es.eigenvalues()[i].real());
+  const double lambda = eigenvalues(J).real().maxCoeff();
   // sqrt(m g l_c / (I_joint - m^2 l_c^2 / (M + m))) with M = 1, m = 0.1, l_c = 0.5, I = 0.05.
   const double m = 0.1, g = 9.81, lc = 0.5, I = 0.05, M = 1.0;
   const double expected = std::sqrt(m * g * lc / (I - m * m * lc * lc / (M + m)));
@@ -83,7 +79,7 @@ TEST_CASE("sign convention: phi1 > 0 puts the tip at negative x and falls furthe
   PendulumModel model(options(1, 2));
   PendulumBatch batch(model, 1);
   set_state(batch, 0, {0, 0.1, 0, 0});
-  CHECK(model.tip_x(row(batch, 0).data()) == Approx(-std::sin(0.1)));
+  CHECK(model.tip_x(state_row(batch, 0).data()) == Approx(-std::sin(0.1)));
   const double zero = 0;
   for (int i = 0; i < 10; ++i) batch.integrate(&zero);
   CHECK(batch.states()(0, 1) > 0.1);  // gravity tips it further counter-clockwise
@@ -138,14 +134,14 @@ TEST_CASE("a batch of K copies equals K single runs bit for bit", "[env]") {
     std::vector<PendulumBatch> singles;
     for (int k = 0; k < K; ++k) {
       singles.emplace_back(model, 1);
-      set_state(singles.back(), 0, row(batch, k));
+      set_state(singles.back(), 0, state_row(batch, k));
     }
     for (const auto& f : forces) {
       batch.step(f.data());
       for (int k = 0; k < K; ++k) singles[k].step(&f[k]);
     }
     for (int k = 0; k < K; ++k) {
-      CHECK(row(batch, k) == row(singles[k], 0));
+      CHECK(state_row(batch, k) == state_row(singles[k], 0));
       CHECK(batch.rewards()[k] == singles[k].rewards()[0]);
     }
   }

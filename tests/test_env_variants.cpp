@@ -4,7 +4,7 @@
 #include <cmath>
 #include <vector>
 
-#include <Eigen/Eigenvalues>
+#include <Eigen/Core>
 #include <catch2/catch.hpp>
 
 #include "nlinkrl/config/train_config.hpp"
@@ -13,6 +13,8 @@
 #include "nlinkrl/eval/lqr.hpp"
 #include "linear_controller.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "batch_rows.hpp"
+#include "nlinkrl/util/eigenvalues.hpp"
 
 using namespace nlinkrl;
 
@@ -20,11 +22,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-std::vector<double> row(const PendulumBatch& b, int copy = 0) {
-  std::vector<double> s(b.state_dim());
-  for (int i = 0; i < b.state_dim(); ++i) s[i] = b.states()(copy, i);
-  return s;
-}
+using test::state_row;
 
 void set_row(PendulumBatch& b, const std::vector<double>& s, int copy = 0) {
   for (size_t i = 0; i < s.size(); ++i) b.states()(copy, static_cast<int>(i)) = s[i];
@@ -48,7 +46,7 @@ std::vector<double> free_motion(const ModelOptions& o, const std::vector<double>
   const double zero = 0;
   const long steps = std::lround(seconds / o.dt);
   for (long i = 0; i < steps; ++i) batch.integrate(&zero);
-  return row(batch);
+  return state_row(batch);
 }
 
 double max_difference(const std::vector<double>& a, const std::vector<double>& b) {
@@ -123,16 +121,16 @@ TEST_CASE("with friction the energy decreases under both laws", "[env][friction]
       // Hanging links swinging: a free motion that stays bounded for the 5 s.
       for (auto* batch : {&a, &b}) set_row(*batch, {0, kPi + 0.3, -0.4, 0, 1.0, 0});
       const double zero = 0;
-      const double e0 = with.energy(row(a).data());
+      const double e0 = with.energy(state_row(a).data());
       double previous = e0;
       for (int i = 0; i < 250; ++i) {
         a.integrate(&zero);
         b.integrate(&zero);
-        const double e = with.energy(row(a).data());
+        const double e = with.energy(state_row(a).data());
         REQUIRE(e <= previous + 1e-7);  // up to the integrator's own energy error
         previous = e;
       }
-      CHECK(with.energy(row(a).data()) < without.energy(row(b).data()) - 1e-3);
+      CHECK(with.energy(state_row(a).data()) < without.energy(state_row(b).data()) - 1e-3);
     }
   }
 }
@@ -331,7 +329,7 @@ TEST_CASE("generalized-alpha at 0.02 s stays close to a fine RK4 trajectory", "[
     fine_o.substeps = 1;
     Eigen::MatrixXd A, B;
     linearise_upright(PendulumModel(fine_o), A, B);
-    const double lambda = Eigen::EigenSolver<Eigen::MatrixXd>(A).eigenvalues().real().maxCoeff();
+    const double lambda = eigenvalues(A).real().maxCoeff();
     const double T = std::round(1.5 / lambda / h) * h;
     std::vector<double> s0(2 * links + 2, 0.0);
     const double angles[] = {0.02, -0.01, 0.01};
@@ -359,7 +357,7 @@ TEST_CASE("generalized-alpha: a batch of K copies equals K single runs bit for b
     std::vector<PendulumBatch> singles;
     for (int k = 0; k < K; ++k) {
       singles.emplace_back(model, 1);
-      set_row(singles.back(), row(batch, k));
+      set_row(singles.back(), state_row(batch, k));
     }
     std::vector<double> f(K);
     for (int step = 0; step < 40; ++step) {
@@ -367,6 +365,6 @@ TEST_CASE("generalized-alpha: a batch of K copies equals K single runs bit for b
       batch.integrate(f.data());
       for (int k = 0; k < K; ++k) singles[k].integrate(&f[k]);
     }
-    for (int k = 0; k < K; ++k) CHECK(row(batch, k) == row(singles[k]));
+    for (int k = 0; k < K; ++k) CHECK(state_row(batch, k) == state_row(singles[k]));
   }
 }

@@ -10,6 +10,7 @@
 #include "nlinkrl/io/lqr_policy.hpp"
 #include "nlinkrl/io/policy_file.hpp"
 #include "nlinkrl/util/threads.hpp"
+#include "nlinkrl/util/eigenvalues.hpp"
 #include "nlinkrl/util/error.hpp"
 
 using namespace nlinkrl;
@@ -40,8 +41,7 @@ TEST_CASE("LQR closed loop is stable and passes the 2.3 test for N = 1, 2, 3", "
     CHECK(moduli.size() == model.state_dim());
     CHECK(moduli.maxCoeff() < 1.0);
     // The open loop is unstable (so the check above means something).
-    Eigen::EigenSolver<Eigen::MatrixXd> open(d.Ad, false);
-    CHECK(open.eigenvalues().cwiseAbs().maxCoeff() > 1.0);
+    CHECK(eigenvalues(d.Ad).cwiseAbs().maxCoeff() > 1.0);
 
     // The exported TorchScript file on the nonlinear model, x_init = 0.05.
     TorchScriptController c(lqr_module(d.K, model.task().force_max));

@@ -32,10 +32,10 @@ using namespace nlinkrl;
 
 namespace {
 
-std::string fresh_dir(const std::string& name) { return test::fresh_dir("norm", name, false); }
+std::string norm_dir(const std::string& name) { return test::fresh_dir("norm", name, false); }
 
 // progress.csv's rows (no header) split into cells, without the two wall-clock columns.
-std::vector<std::vector<std::string>> rows_of(const std::string& dir) {
+std::vector<std::vector<std::string>> data_rows(const std::string& dir) {
   auto rows = test::progress_cells(dir);
   if (!rows.empty()) rows.erase(rows.begin());  // the header
   return rows;
@@ -44,7 +44,7 @@ std::vector<std::vector<std::string>> rows_of(const std::string& dir) {
 // The rollouts whose row records an evaluation (eval_pass column, index 14, non-empty).
 std::vector<int> evaluated_rollouts(const std::string& dir) {
   std::vector<int> out;
-  for (const auto& r : rows_of(dir))
+  for (const auto& r : data_rows(dir))
     if (!r.at(14).empty()) out.push_back(std::stoi(r.at(0)));
   return out;
 }
@@ -225,13 +225,13 @@ TEST_CASE("normalised training: stopped and resumed equals uninterrupted; evalua
   c.eval.trigger = "every";
   c.eval.trigger_every = 2;
   const int n = c.rollout_steps();
-  const std::string a = fresh_dir("resumed"), b = fresh_dir("straight");
+  const std::string a = norm_dir("resumed"), b = norm_dir("straight");
   c.max_steps = 3L * n;
   train(c, a, false, {true});
   c.max_steps = 6L * n;
   train(c, a, true, {true});
   train(c, b, false, {true});
-  CHECK(rows_of(a) == rows_of(b));
+  CHECK(data_rows(a) == data_rows(b));
   CHECK(test::read_text(a + "/policy.pt") == test::read_text(b + "/policy.pt"));
   CHECK(evaluated_rollouts(b) == std::vector<int>{1, 3, 5});
 
@@ -257,7 +257,7 @@ TEST_CASE("a checkpoint without the normaliser the config asks for is not resume
   c.eval.reeval_sets = 0;
   c.checkpoint_every = 1;
   c.max_steps = c.rollout_steps();
-  const std::string dir = fresh_dir("mismatch");
+  const std::string dir = norm_dir("mismatch");
   train(c, dir, false, {true});
   c.ppo.normalize_obs = true;
   c.max_steps *= 2;
@@ -272,11 +272,11 @@ TEST_CASE("reward scaling changes what PPO learns from, not the rollout reward l
   c.seed = 2;
   c.eval.reeval_sets = 0;
   c.max_steps = 2L * c.rollout_steps();
-  const std::string plain = fresh_dir("plain"), scaled = fresh_dir("scaled");
+  const std::string plain = norm_dir("plain"), scaled = norm_dir("scaled");
   train(c, plain, false, {true});
   c.ppo.normalize_reward = true;
   train(c, scaled, false, {true});
-  const auto rp = rows_of(plain), rs = rows_of(scaled);
+  const auto rp = data_rows(plain), rs = data_rows(scaled);
   REQUIRE(rp.size() == 2);
   REQUIRE(rs.size() == 2);
   CHECK(rs[0][2] == rp[0][2]);  // the same first rollout, the environment's mean reward
@@ -293,22 +293,22 @@ TEST_CASE("evaluation triggers: the paper's gate and every k rollouts above lamb
   c.eval.reward_threshold = -1.0;  // every rollout is above it
   // Gate: needs a loss below lambda_l, so never before the first update.
   c.eval.loss_threshold = 1e9;
-  std::string dir = fresh_dir("gate-open");
+  std::string dir = norm_dir("gate-open");
   train(c, dir, false, {true});
   CHECK(evaluated_rollouts(dir) == std::vector<int>{2, 3, 4, 5, 6, 7});
   c.eval.loss_threshold = 1e-12;
-  dir = fresh_dir("gate-shut");
+  dir = norm_dir("gate-shut");
   train(c, dir, false, {true});
   CHECK(evaluated_rollouts(dir).empty());
   // Every 3 rollouts, no loss condition (lambda_l still 1e-12).
   c.eval.trigger = "every";
   c.eval.trigger_every = 3;
-  dir = fresh_dir("every3");
+  dir = norm_dir("every3");
   train(c, dir, false, {true});
   CHECK(evaluated_rollouts(dir) == std::vector<int>{1, 4, 7});
   // Below lambda_r no trigger evaluates.
   c.eval.reward_threshold = 1.0;
-  dir = fresh_dir("every-below");
+  dir = norm_dir("every-below");
   train(c, dir, false, {true});
   CHECK(evaluated_rollouts(dir).empty());
   // trigger_every without "every" would be ignored: refused.
@@ -377,6 +377,6 @@ TEST_CASE("presets/paper.toml is the default bit for bit; presets/robust.toml lo
   REQUIRE(test::run_cli("train --preset paper --seed 4 --max-steps 2560 --quiet --out " + dir + "/p").code == 0);
   REQUIRE(test::run_cli("train --seed 4 --max-steps 2560 --quiet --out " + dir + "/d").code == 0);
   CHECK(test::read_text(dir + "/p/config.toml") == test::read_text(dir + "/d/config.toml"));
-  CHECK(rows_of(dir + "/p") == rows_of(dir + "/d"));
+  CHECK(data_rows(dir + "/p") == data_rows(dir + "/d"));
   CHECK(test::read_text(dir + "/p/policy.pt") == test::read_text(dir + "/d/policy.pt"));
 }

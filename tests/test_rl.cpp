@@ -3,6 +3,7 @@
 #include <random>
 
 #include <catch2/catch.hpp>
+#include <torch/optim/adam.h>
 
 #include "nlinkrl/rl/action_head.hpp"
 #include "nlinkrl/rl/actor_critic.hpp"

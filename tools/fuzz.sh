@@ -8,9 +8,13 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${NLINKRL_FUZZ_BUILD_DIR:-$root/build-fuzz}"
 seconds="${NLINKRL_FUZZ_SECONDS:-60}"
-cmake -S "$root" -B "$build" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS=-g1 \
+source "$root/tools/cmake_generator.sh"
+generator_for "$build"
+cmake -S "$root" -B "$build" "${generator[@]}" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS=-g1 \
   -DNLINKRL_FUZZ=ON >/dev/null
+start=$SECONDS
 cmake --build "$build" -j "$(nproc)" --target fuzz_targets
+echo "fuzz.sh: build took $((SECONDS - start)) s"
 source "$root/tools/sanitizers/env.sh"
 
 # target:max_len (bytes): a little above the largest seed; resume files carry RNG states as text.

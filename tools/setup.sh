@@ -3,7 +3,7 @@
 set -euo pipefail
 
 PACKAGES=(
-  build-essential cmake
+  build-essential cmake ninja-build
   libtorch-dev libeigen3-dev libfmt-dev catch2 libcli11-dev libtomlplusplus-dev
   nlohmann-json3-dev libbenchmark-dev
   libopenblas0-pthread libopenblas-dev  # without it LibTorch uses the ~3x slower reference BLAS

@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "nlinkrl/build_info.hpp"
 #include "commands.hpp"
 #include "nlinkrl/util/error.hpp"
 

@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include "nlinkrl/build_info.hpp"
 #include "commands.hpp"
 #include "nlinkrl/util/error.hpp"
 
@@ -27,9 +28,7 @@ fs::path presets_dir() {
     candidates.push_back(exe.parent_path() / ".." / "share" / "nlinkrl" / "presets");
     candidates.push_back(exe.parent_path() / "presets");
   }
-#ifdef NLINKRL_PRESETS_DIR
   candidates.push_back(NLINKRL_PRESETS_DIR);
-#endif
   for (const auto& c : candidates)
     if (fs::is_directory(c, ec)) return fs::weakly_canonical(c, ec);
   return {};

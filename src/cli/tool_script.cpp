@@ -14,6 +14,7 @@
 
 #include <fmt/format.h>
 
+#include "nlinkrl/build_info.hpp"
 #include "commands.hpp"
 #include "nlinkrl/util/error.hpp"
 
@@ -34,9 +35,7 @@ std::string find_tool_script(const std::string& given, const char* env_var, cons
     candidates.push_back(exe.parent_path() / ".." / "share" / "nlinkrl" / "tools" / name);
     candidates.push_back(exe.parent_path() / "tools" / name);
   }
-#ifdef NLINKRL_TOOLS_DIR
   candidates.push_back(fs::path(NLINKRL_TOOLS_DIR) / name);
-#endif
   for (const auto& c : candidates)
     if (fs::is_regular_file(c, ec)) return fs::weakly_canonical(c, ec).string();
   return "";

@@ -3,12 +3,12 @@
 #include <cmath>
 
 #include <Eigen/Dense>
-#include <Eigen/Eigenvalues>
 #include <fmt/format.h>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "nlinkrl/env/chain_dynamics.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/eigenvalues.hpp"
 
 namespace nlinkrl {
 
@@ -78,8 +78,7 @@ LqrDesign design_lqr(const PendulumModel& model, const LqrWeights& w) {
 
 Eigen::VectorXd closed_loop_moduli(const LqrDesign& d) {
   const Eigen::MatrixXd cl = d.Ad - d.Bd * d.K;
-  Eigen::EigenSolver<Eigen::MatrixXd> es(cl, false);
-  return es.eigenvalues().cwiseAbs();
+  return eigenvalues(cl).cwiseAbs();
 }
 
 

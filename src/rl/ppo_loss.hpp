@@ -2,7 +2,7 @@
 // (tests/test_rl.cpp checks it against hand-worked values).
 #pragma once
 
-#include <torch/torch.h>
+#include <torch/script.h>
 
 #include "nlinkrl/rl/ppo_config.hpp"
 

@@ -12,6 +12,7 @@
 
 #include <fmt/format.h>
 
+#include "nlinkrl/build_info.hpp"
 #include "nlinkrl/curriculum/adaptive_curriculum.hpp"
 #include "nlinkrl/curriculum/curriculum.hpp"
 #include "nlinkrl/curriculum/decay.hpp"

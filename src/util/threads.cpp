@@ -5,7 +5,7 @@
 #include <cstdlib>
 
 #include <fmt/format.h>
-#include <torch/torch.h>
+#include <torch/utils.h>
 
 #include "nlinkrl/util/error.hpp"
 

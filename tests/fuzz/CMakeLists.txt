@@ -7,7 +7,7 @@ add_library(nlinkrl_fuzz_readers STATIC
   ${CMAKE_SOURCE_DIR}/src/io/policy_file.cpp ${CMAKE_SOURCE_DIR}/src/io/checkpoint_manager.cpp
   ${CMAKE_SOURCE_DIR}/src/rl/actor_critic.cpp)
 target_link_libraries(nlinkrl_fuzz_readers PUBLIC nlinkrl_core ${TORCH_LIBRARIES})
-target_precompile_headers(nlinkrl_fuzz_readers PRIVATE <torch/torch.h> <torch/script.h>)
+target_precompile_headers(nlinkrl_fuzz_readers PRIVATE <torch/script.h> <torch/utils.h>)
 
 foreach(target config sweep_spec policy_meta resume_state force_csv)
   add_executable(fuzz_${target} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${target}.cpp)

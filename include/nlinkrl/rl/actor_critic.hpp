@@ -14,7 +14,7 @@
 #include <vector>
 
 #include <Eigen/Core>
-#include <torch/torch.h>
+#include <torch/script.h>
 
 #include "nlinkrl/rl/ppo_config.hpp"
 #include "nlinkrl/util/activation.hpp"
