@@ -91,6 +91,9 @@ TEST_CASE("numbers are read into their real type: no wrap, no saturation, seeds 
   check_one_line_error("train --config " + dir + "/links.toml", "[model] links = 4294967297 is out of range");
   std::ofstream(dir + "/hidden.toml") << "[ppo]\nhidden = 4294967360\n";
   check_one_line_error("train --config " + dir + "/hidden.toml", "[ppo] hidden = 4294967360 is out of range");
+  // A float where an integer belongs, too large for any integer (UB in the conversion before).
+  std::ofstream(dir + "/float.toml") << "[model]\nlinks = 1e280\n";
+  check_one_line_error("train --config " + dir + "/float.toml", "[model] links must be an integer");
   check_one_line_error("train --seed -1", "--seed: '-1' is not a whole number in 0..18446744073709551615");
   check_one_line_error("train --max-steps 99999999999999999999", "--max-steps: '99999999999999999999' is not a whole number");
   check_one_line_error("eval " + kPolicy + " --tests 1e3", "--tests: '1e3' is not a whole number");
@@ -337,4 +340,11 @@ TEST_CASE("error lines escape raw bytes; write errors give the system's reason",
   // A path that is a directory is named as one.
   const std::string dir = nlinkrl::test::fresh_dir("rel", "messages", true);
   CHECK_THROWS_WITH(nlinkrl::write_file_atomic(dir, std::string("x")), Catch::Contains("it is a directory"));
+}
+
+// tests/fuzz/regressions/resume_state: a number no double holds escaped as json::out_of_range.
+TEST_CASE("a resume file with a number too large for a double is not valid JSON", "[reliability][resume]") {
+  const std::string text = R"({"timesteps": 2.8e71615466650})";
+  CHECK_THROWS_AS(nlinkrl::read_resume_state(text, "r.json"), nlinkrl::UserError);
+  CHECK_THROWS_WITH(nlinkrl::read_resume_state(text, "r.json"), Catch::Contains("resume file 'r.json' is not valid JSON"));
 }

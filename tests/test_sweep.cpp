@@ -160,6 +160,9 @@ TEST_CASE("bad specs give one-line errors naming the problem", "[sweep][errors]"
              Catch::Contains("step must be a finite number > 0"));
   CHECK_THAT(spec_error("[[axis]]\nkey = \"decay_steps\"\nrange = { start = 1, stop = 5 }\n"),
              Catch::Contains("exactly one of step or count"));
+  // A float count too large for any integer (its conversion was undefined behaviour).
+  CHECK_THAT(spec_error("[[axis]]\nkey = \"decay_steps\"\nrange = { start = 1, stop = 5, count = 1e280 }\n"),
+             Catch::Contains("range count must be an integer"));
   CHECK_THAT(spec_error("[[axis]]\nkey = \"values\"\npattern = \"1,n\"\n"), Catch::Contains("pattern and n"));
   CHECK_THAT(spec_error("[[axis]]\nkey = \"values\"\npattern = \"1,xn\"\nn = [1]\n"), Catch::Contains("is not a finite number"));
   CHECK_THAT(spec_error("[sweep]\ncases = 2\n[[axis]]\nkey = \"seed\"\nvalues = [1]\n"),

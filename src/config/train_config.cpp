@@ -100,8 +100,10 @@ std::string where(const std::string& path, const char* section, const char* key)
 // A TOML integer into its real type: a value the type cannot hold is an error, never a wrap.
 template <class T>
 T integer(const toml::node& n, const std::string& at) {
-  auto v = n.value<std::int64_t>();
-  if (!v || !n.is_integer()) throw UserError(fmt::format("{} must be an integer", at));
+  // is_integer first: value<int64_t>() of a float node converts it, undefined for 1e280
+  // (found by tools/fuzz.sh; tests/fuzz/regressions/config).
+  if (!n.is_integer()) throw UserError(fmt::format("{} must be an integer", at));
+  const auto v = n.value<std::int64_t>();
   if (*v < static_cast<std::int64_t>(std::numeric_limits<T>::min()) ||
       *v > static_cast<std::int64_t>(std::numeric_limits<T>::max()))
     throw UserError(fmt::format("{} = {} is out of range ({}..{})", at, *v, std::numeric_limits<T>::min(),

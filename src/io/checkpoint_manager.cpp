@@ -136,7 +136,7 @@ ResumeState read_resume_state(const std::string& text, const std::string& path) 
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error&) {
+  } catch (const nlohmann::json::exception&) {  // parse errors and number overflow (1e99999)
     throw UserError(fmt::format("resume file '{}' is not valid JSON", path));
   }
   if (!j.is_object()) throw UserError(fmt::format("resume file '{}' is not a JSON object", path));

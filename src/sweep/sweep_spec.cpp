@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -107,8 +108,9 @@ std::vector<SweepValue> expand_range(const toml::table& r, const std::string& at
     }
     return out;
   }
-  const auto c = count->value<std::int64_t>();
-  if (!count->is_integer() || *c < 1 || *c > 1000000)
+  // is_integer first: value<int64_t>() of a float node is undefined when out of range.
+  const auto c = count->is_integer() ? count->value<std::int64_t>() : std::nullopt;
+  if (!c || *c < 1 || *c > 1000000)
     throw UserError(fmt::format("{}: range count must be an integer in 1..1e6", at));
   if (geometric && !(a > 0)) throw UserError(fmt::format("{}: a log range needs start > 0", at));
   std::vector<double> v;
