@@ -273,6 +273,18 @@ if(Python_FOUND AND pybind11_FOUND)
   configure_file(src/python/nlinkrl/__init__.py ${NLINKRL_PYTHON_DIR}/__init__.py COPYONLY)
   message(STATUS "nlinkrl Python module: ${NLINKRL_PYTHON_DIR} (${Python_EXECUTABLE})")
   set(NLINKRL_PYTHONPATH "PYTHONPATH=${CMAKE_BINARY_DIR}/python")
+  if(NLINKRL_SANITIZE)
+    # An instrumented module in an uninstrumented python3: the sanitizer runtimes must be
+    # loaded first, before the interpreter's own libraries. Leak checking is off there: the
+    # interpreter and numpy do not free their objects at exit, and every stack has their frames,
+    # so a suppression would hide ours too (ASan's memory errors and UBSan stay on).
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so
+                    OUTPUT_VARIABLE NLINKRL_ASAN_RT OUTPUT_STRIP_TRAILING_WHITESPACE)
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libubsan.so
+                    OUTPUT_VARIABLE NLINKRL_UBSAN_RT OUTPUT_STRIP_TRAILING_WHITESPACE)
+    list(APPEND NLINKRL_PYTHONPATH "LD_PRELOAD=${NLINKRL_ASAN_RT}:${NLINKRL_UBSAN_RT}"
+         "ASAN_OPTIONS=detect_leaks=0:halt_on_error=1:detect_stack_use_after_return=0")
+  endif()
   add_test(NAME python_module
     COMMAND ${Python_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/python/test_module.py
             --nlinkrl $<TARGET_FILE:nlinkrl> --models ${CMAKE_SOURCE_DIR}/models)
