@@ -102,6 +102,7 @@ function(nlinkrl_unity target batch)
   endif()
 endfunction()
 
+# The instruction-set level this build is for, as `nlinkrl --version` names it.
 if(NLINKRL_NATIVE)
   set(NLINKRL_ISA_NAME "native")
 elseif(NLINKRL_ISA)

@@ -21,10 +21,7 @@ ModelOptions options(int links, int substeps) {
   return o;
 }
 
-void set_state(PendulumBatch& b, int copy, const std::vector<double>& s) {
-  for (size_t i = 0; i < s.size(); ++i) b.states()(copy, static_cast<int>(i)) = s[i];
-}
-
+using test::set_state_row;
 using test::state_row;
 
 }  // namespace
@@ -37,7 +34,7 @@ TEST_CASE("energy is conserved without force, friction or springs", "[env][physi
     s[1] = 0.3;                      // a large swing that exercises every term
     if (links > 1) s[2] = -0.2;
     s[links + 1] = 0.1;              // cart moving
-    set_state(batch, 0, s);
+    set_state_row(batch, s, 0);
     const double e0 = model.energy(state_row(batch, 0).data());
     const double zero = 0;
     double worst = 0;
@@ -78,7 +75,7 @@ TEST_CASE("1-link upright linearisation has the closed-form unstable eigenvalue"
 TEST_CASE("sign convention: phi1 > 0 puts the tip at negative x and falls further", "[env][physics]") {
   PendulumModel model(options(1, 2));
   PendulumBatch batch(model, 1);
-  set_state(batch, 0, {0, 0.1, 0, 0});
+  set_state_row(batch, {0, 0.1, 0, 0}, 0);
   CHECK(model.tip_x(state_row(batch, 0).data()) == Approx(-std::sin(0.1)));
   const double zero = 0;
   for (int i = 0; i < 10; ++i) batch.integrate(&zero);
@@ -134,7 +131,7 @@ TEST_CASE("a batch of K copies equals K single runs bit for bit", "[env]") {
     std::vector<PendulumBatch> singles;
     for (int k = 0; k < K; ++k) {
       singles.emplace_back(model, 1);
-      set_state(singles.back(), 0, state_row(batch, k));
+      set_state_row(singles.back(), state_row(batch, k), 0);
     }
     for (const auto& f : forces) {
       batch.step(f.data());

@@ -22,11 +22,8 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
+using test::set_state_row;
 using test::state_row;
-
-void set_row(PendulumBatch& b, const std::vector<double>& s, int copy = 0) {
-  for (size_t i = 0; i < s.size(); ++i) b.states()(copy, static_cast<int>(i)) = s[i];
-}
 
 ModelOptions generalized_alpha(int links, double rho_inf, double dt = 0.02, int substeps = 0) {
   ModelOptions o;
@@ -42,7 +39,7 @@ ModelOptions generalized_alpha(int links, double rho_inf, double dt = 0.02, int 
 std::vector<double> free_motion(const ModelOptions& o, const std::vector<double>& s0, double seconds) {
   const PendulumModel model(o);
   PendulumBatch batch(model, 1);
-  set_row(batch, s0);
+  set_state_row(batch, s0);
   const double zero = 0;
   const long steps = std::lround(seconds / o.dt);
   for (long i = 0; i < steps; ++i) batch.integrate(&zero);
@@ -119,7 +116,7 @@ TEST_CASE("with friction the energy decreases under both laws", "[env][friction]
       const PendulumModel with(o), without(none);
       PendulumBatch a(with, 1), b(without, 1);
       // Hanging links swinging: a free motion that stays bounded for the 5 s.
-      for (auto* batch : {&a, &b}) set_row(*batch, {0, kPi + 0.3, -0.4, 0, 1.0, 0});
+      for (auto* batch : {&a, &b}) set_state_row(*batch, {0, kPi + 0.3, -0.4, 0, 1.0, 0});
       const double zero = 0;
       const double e0 = with.energy(state_row(a).data());
       double previous = e0;
@@ -189,7 +186,7 @@ TEST_CASE("without a time limit a balanced copy is never truncated", "[env][task
     LinearController controller(lqr.K, task.force_max);
     PendulumBatch batch(model, 3, 5);
     batch.reset_all();
-    set_row(batch, std::vector<double>(model.state_dim(), 0.0), 0);  // at rest upright, exactly
+    set_state_row(batch, std::vector<double>(model.state_dim(), 0.0), 0);  // at rest upright, exactly
     Eigen::VectorXd f;
     int truncations = 0, longest = 0;
     for (int t = 0; t < 3 * task.max_episode_steps + 7; ++t) {
@@ -357,7 +354,7 @@ TEST_CASE("generalized-alpha: a batch of K copies equals K single runs bit for b
     std::vector<PendulumBatch> singles;
     for (int k = 0; k < K; ++k) {
       singles.emplace_back(model, 1);
-      set_row(singles.back(), state_row(batch, k));
+      set_state_row(singles.back(), state_row(batch, k));
     }
     std::vector<double> f(K);
     for (int step = 0; step < 40; ++step) {
