@@ -206,6 +206,10 @@ target_precompile_headers(nlinkrl_test_objects REUSE_FROM nlinkrl_torch)
 nlinkrl_unity(nlinkrl_test_objects 7)
 target_compile_definitions(nlinkrl_test_objects PRIVATE
   NLINKRL_SOURCE_DIR="${CMAKE_SOURCE_DIR}" NLINKRL_BINARY="$<TARGET_FILE:nlinkrl>")
+if(NLINKRL_SANITIZE)
+  # Fewer repetitions of one code path in the sanitized pass (tests/repeats.hpp).
+  target_compile_definitions(nlinkrl_test_objects PRIVATE NLINKRL_TEST_SANITIZED=1)
+endif()
 if(MUJOCO_LIBRARY AND MUJOCO_INCLUDE_DIR)
   target_link_libraries(nlinkrl_test_objects PUBLIC ${MUJOCO_LIBRARY})
   target_include_directories(nlinkrl_test_objects PRIVATE ${MUJOCO_INCLUDE_DIR})

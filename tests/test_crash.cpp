@@ -21,6 +21,7 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "repeats.hpp"
 #include "temp_dir.hpp"
 
 extern char** environ;
@@ -29,7 +30,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr int kKills = 20;        // SIGKILLs per test, as the issue asks
+// SIGKILLs per test: 20, as the issue asks; 4 in the sanitized pass (tests/repeats.hpp).
+constexpr int kKills = nlinkrl::test::repeats(20, 4);
 constexpr int kMaxAttempts = 200; // a chain that never finishes is a failure, not a hang
 
 std::string read_bytes(const std::string& path) {
@@ -121,7 +123,7 @@ std::string summary_outcome(const std::string& dir) {
 
 }  // namespace
 
-TEST_CASE("a training SIGKILLed 20 times and resumed each time equals the uninterrupted run", "[crash][train]") {
+TEST_CASE("a training SIGKILLed 20 times (4 when sanitized) and resumed each time equals the uninterrupted run", "[crash][train]") {
   const auto dir = nlinkrl::test::fresh_dir("crash", "train", true);
   const std::string config = dir + "/config_in.toml";
   // A checkpoint every rollout; the default budget, so the run succeeds (about 23 rollouts)
@@ -173,7 +175,7 @@ TEST_CASE("a training SIGKILLed 20 times and resumed each time equals the uninte
   fs::remove_all(dir);
 }
 
-TEST_CASE("a sweep SIGKILLed 20 times and re-run has every cell exactly once, as uninterrupted", "[crash][sweep]") {
+TEST_CASE("a sweep SIGKILLed 20 times (4 when sanitized) and re-run has every cell exactly once, as uninterrupted", "[crash][sweep]") {
   const auto dir = nlinkrl::test::fresh_dir("crash", "sweep", true);
   const std::string spec = dir + "/spec_in.toml";
   // 12 cells of one rollout each, two at a time: kills land inside trainings, between

@@ -13,6 +13,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "repeats.hpp"
 #include "temp_dir.hpp"
 
 namespace {
@@ -61,6 +62,9 @@ TEST_CASE("the same training on every BLAS kernel, ATen dispatch and libm varian
     variants.push_back("OPENBLAS_CORETYPE=Zen");
   }
   if (cpu_has("avx512f")) variants.push_back("OPENBLAS_CORETYPE=SkylakeX");
+  // The sanitized pass checks the reference against one BLAS kernel and the libm variant only
+  // (tests/repeats.hpp).
+  if (nlinkrl::test::kSanitized) variants = {variants[0], variants[1], variants[4]};
   const std::string base = nlinkrl::test::fresh_dir("determinism", "kernels", true);
   std::string progress0, policy0;
   int compared = 0;
@@ -81,7 +85,7 @@ TEST_CASE("the same training on every BLAS kernel, ATen dispatch and libm varian
     CHECK(policy == policy0);
     ++compared;
   }
-  CHECK(compared >= 4);
+  CHECK(compared >= nlinkrl::test::repeats(4, 2));
   std::filesystem::remove_all(base);
 }
 

@@ -1,9 +1,8 @@
 #!/usr/bin/env bash
 # The README's test command: install what is missing, build, run the Catch2 suite via ctest.
-# NLINKRL_SANITIZERS=1 then runs the same suite under ASan + UBSan (tools/sanitize.sh) and the
-# fuzz targets (tools/fuzz.sh). They are not yet on by default: on this 2-core machine they add
-# about 50 min (sanitized build 15 min + suite 21 min, fuzz build 9 min + 5 min of fuzzing),
-# too close to CI's 90-minute limit on a loaded machine (docs/reliability.md).
+# Then the same suite under ASan + UBSan (tools/sanitize.sh) and the libFuzzer targets
+# (tools/fuzz.sh), each in its own build folder. NLINKRL_SANITIZERS=0 skips those two for a
+# quicker local run; CI runs everything (times in docs/reliability.md).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 "$root/tools/setup.sh"
@@ -13,6 +12,8 @@ echo "test.sh: build took $((SECONDS - start)) s"
 start=$SECONDS
 (cd "${NLINKRL_BUILD_DIR:-$root/build}" && ctest --output-on-failure -j "$(nproc)" --timeout 900)
 echo "test.sh: tests took $((SECONDS - start)) s"
-[ "${NLINKRL_SANITIZERS:-0}" = 1 ] || exit 0
+[ "${NLINKRL_SANITIZERS:-1}" = 0 ] && exit 0
+start=$SECONDS
 "$root/tools/sanitize.sh"
 "$root/tools/fuzz.sh"
+echo "test.sh: sanitized suite and fuzzing took $((SECONDS - start)) s"
