@@ -1,7 +1,8 @@
 // How often a test repeats one code path: trainings under several BLAS kernels, rounds of
 // SIGKILL and resume. The sanitized build (tools/sanitize.sh, NLINKRL_SANITIZE) runs each
-// repetition about 8x slower and reaches no code the first few did not, so it runs fewer;
-// the normal build's pass of tools/test.sh runs the full count.
+// repetition about 10x slower (a 1-link training: 91 s against 8.3 s) and reaches no code
+// the first few did not, so it runs fewer; the normal build's pass of tools/test.sh runs the
+// full count.
 #pragma once
 
 namespace nlinkrl::test {
