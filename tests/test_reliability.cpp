@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -23,6 +24,7 @@
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/dir_lock.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/toml_integer.hpp"
 #include "temp_dir.hpp"
 
 namespace fs = std::filesystem;
@@ -84,6 +86,22 @@ void rewrite_policy(const std::string& from, const std::string& to, const std::s
 }
 
 }  // namespace
+
+TEST_CASE("toml_integer: the one rule the config loader and the sweep spec read integers by", "[reliability][limits]") {
+  const toml::table t = toml::parse("i = -7\nbig = 4294967297\nf = 1e280\nsmall = 2.0\ns = \"3\"\nb = true\n");
+  REQUIRE(nlinkrl::toml_integer(*t.get("i")) == std::optional<std::int64_t>(-7));
+  // Anything but a TOML integer is no integer, however whole its value (2.0) or large (1e280).
+  for (const char* k : {"f", "small", "s", "b"}) {
+    INFO(k);
+    CHECK_FALSE(nlinkrl::toml_integer(*t.get(k)).has_value());
+    CHECK_THROWS_WITH(nlinkrl::toml_integer_as<int>(*t.get(k), k), std::string(k) + " must be an integer");
+  }
+  CHECK(nlinkrl::toml_integer_as<int>(*t.get("i"), "i") == -7);
+  CHECK(nlinkrl::toml_integer_as<std::int64_t>(*t.get("big"), "big") == 4294967297LL);
+  CHECK_THROWS_WITH(nlinkrl::toml_integer_as<int>(*t.get("big"), "big"),
+                    "big = 4294967297 is out of range (-2147483648..2147483647)");
+  CHECK_THROWS_WITH(nlinkrl::toml_integer_as<unsigned char>(*t.get("i"), "i"), "i = -7 is out of range (0..255)");
+}
 
 TEST_CASE("numbers are read into their real type: no wrap, no saturation, seeds exact", "[reliability][limits]") {
   const std::string dir = nlinkrl::test::fresh_dir("rel", "limits", true);

@@ -14,6 +14,7 @@
 
 #include "nlinkrl/env/model_fields.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/toml_integer.hpp"
 
 namespace nlinkrl {
 namespace {
@@ -97,20 +98,6 @@ std::string where(const std::string& path, const char* section, const char* key)
   return fmt::format("{}: [{}] {}", path, section, key);
 }
 
-// A TOML integer into its real type: a value the type cannot hold is an error, never a wrap.
-template <class T>
-T integer(const toml::node& n, const std::string& at) {
-  // is_integer first: value<int64_t>() of a float node converts it, undefined for 1e280
-  // (found by tools/fuzz.sh; tests/fuzz/regressions/config).
-  if (!n.is_integer()) throw UserError(fmt::format("{} must be an integer", at));
-  const auto v = n.value<std::int64_t>();
-  if (*v < static_cast<std::int64_t>(std::numeric_limits<T>::min()) ||
-      *v > static_cast<std::int64_t>(std::numeric_limits<T>::max()))
-    throw UserError(fmt::format("{} = {} is out of range ({}..{})", at, *v, std::numeric_limits<T>::min(),
-                                std::numeric_limits<T>::max()));
-  return static_cast<T>(*v);
-}
-
 // Seeds are 0..2^64-1; TOML integers stop at 2^63-1, so larger seeds are written (and read)
 // as a decimal string.
 std::uint64_t unsigned64(const toml::node& n, const std::string& at) {
@@ -123,7 +110,7 @@ std::uint64_t unsigned64(const toml::node& n, const std::string& at) {
       throw UserError(fmt::format("{} = \"{}\" is not a whole number in 0..18446744073709551615", at, t));
     return v;
   }
-  const auto v = integer<std::int64_t>(n, at);
+  const auto v = toml_integer_as<std::int64_t>(n, at);
   if (v < 0) throw UserError(fmt::format("{} = {} is out of range (0..18446744073709551615)", at, v));
   return static_cast<std::uint64_t>(v);
 }
@@ -147,7 +134,7 @@ void assign(const Field& f, const toml::node& n, const std::string& path) {
         } else if constexpr (std::is_same_v<T, std::uint64_t>) {
           *p = unsigned64(n, at);
         } else {
-          *p = integer<T>(n, at);
+          *p = toml_integer_as<T>(n, at);
         }
       },
       f.ptr);
@@ -168,7 +155,7 @@ TrainConfig from_layers(const std::vector<Layer>& layers, int links_override) {
   std::string links_from = layers.empty() ? std::string("defaults") : layers.back().path;
   for (const auto& l : layers)
     if (const auto* n = l.table.at_path("model.links").node()) {
-      links = integer<int>(*n, where(l.path, "model", "links"));
+      links = toml_integer_as<int>(*n, where(l.path, "model", "links"));
       links_from = l.path;
     }
   if (links_override > 0) links = links_override;

@@ -15,6 +15,7 @@
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/parse.hpp"
 #include "nlinkrl/util/read_file.hpp"
+#include "nlinkrl/util/toml_integer.hpp"
 
 namespace nlinkrl {
 namespace {
@@ -60,7 +61,7 @@ std::string label_of(const SweepValue& v, const std::string& at) {
 }
 
 SweepValue scalar(const toml::node& n, const std::string& at) {
-  if (n.is_integer()) return *n.value<std::int64_t>();
+  if (const auto i = toml_integer(n)) return *i;
   if (n.is_floating_point()) return *n.value<double>();
   if (n.is_boolean()) return *n.value<bool>();
   if (n.is_string()) return *n.value<std::string>();
@@ -108,8 +109,7 @@ std::vector<SweepValue> expand_range(const toml::table& r, const std::string& at
     }
     return out;
   }
-  // is_integer first: value<int64_t>() of a float node is undefined when out of range.
-  const auto c = count->is_integer() ? count->value<std::int64_t>() : std::nullopt;
+  const auto c = toml_integer(*count);
   if (!c || *c < 1 || *c > 1000000)
     throw UserError(fmt::format("{}: range count must be an integer in 1..1e6", at));
   if (geometric && !(a > 0)) throw UserError(fmt::format("{}: a log range needs start > 0", at));
@@ -230,9 +230,10 @@ SweepSpec SweepSpec::from_string(const std::string& text, const std::string& ori
       const std::string at = fmt::format("{}: [sweep] {}", origin, k.str());
       if (k.str() != "cases" && k.str() != "first_seed")
         throw UserError(fmt::format("{}: unknown key [sweep] {} (cases, first_seed)", origin, k.str()));
-      if (!v.is_integer() || *v.value<std::int64_t>() < (k.str() == "cases" ? 1 : 0))
+      const auto i = toml_integer(v);
+      if (!i || *i < (k.str() == "cases" ? 1 : 0))
         throw UserError(fmt::format("{} must be an integer >= {}", at, k.str() == "cases" ? 1 : 0));
-      (k.str() == "cases" ? cases : first_seed) = *v.value<std::int64_t>();
+      (k.str() == "cases" ? cases : first_seed) = *i;
     }
     if (cases > kMaxCells)
       throw UserError(fmt::format("{}: [sweep] cases = {} is above the limit of {} cells", origin, cases, kMaxCells));
