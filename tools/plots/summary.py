@@ -24,7 +24,8 @@ def wilson(k, n, z=1.96):
     """95 % Wilson score interval of a success rate k/n."""
     p, d = k / n, 1 + z * z / n
     c, h = p + z * z / (2 * n), z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return (c - h) / d, (c + h) / d
+    # Clamped: at k = 0 or k = n rounding leaves the bound a hair outside [0, 1] ("-0 %").
+    return max(0.0, (c - h) / d), min(1.0, (c + h) / d)
 
 
 def stats_cells(rs, ok):
