@@ -32,8 +32,28 @@ void RunningMeanStd::update_batch(const T* x, int n) {
   update_from_moments(bm, bv, n);
 }
 
-void RunningMeanStd::update(const float* x, int n) { update_batch(x, n); }
-void RunningMeanStd::update(const double* x, int n) { update_batch(x, n); }
+template <class T>
+void RunningMeanStd::update_one(const T* x) {
+  // update_batch for n = 1 with its exact operations left out: the batch mean is the sum 0 + x
+  // (divided by 1), the variance 0 + e * e with e = x minus that mean (0, or NaN for a non-finite x),
+  // and the multiplications by batch_count = 1 are exact. One copy's rollout step, no scratch.
+  const double tot_count = count_ + 1.0;
+  for (int j = 0; j < dim(); ++j) {
+    const double xj = 0.0 + static_cast<double>(x[j]);  // 0 + x: -0 becomes +0, as in the sum
+    const double e = static_cast<double>(x[j]) - xj;
+    const double batch_var = 0.0 + e * e;
+    const double delta = xj - mean_[j];
+    const double new_mean = mean_[j] + delta / tot_count;
+    const double m_a = var_[j] * count_;
+    const double m_2 = m_a + batch_var + delta * delta * count_ / tot_count;
+    mean_[j] = new_mean;
+    var_[j] = m_2 / tot_count;
+  }
+  count_ = 1.0 + count_;
+}
+
+void RunningMeanStd::update(const float* x, int n) { n == 1 ? update_one(x) : update_batch(x, n); }
+void RunningMeanStd::update(const double* x, int n) { n == 1 ? update_one(x) : update_batch(x, n); }
 
 void RunningMeanStd::update_from_moments(const std::vector<double>& batch_mean, const std::vector<double>& batch_var,
                                          double batch_count) {

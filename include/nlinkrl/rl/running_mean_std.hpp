@@ -41,6 +41,8 @@ class RunningMeanStd {
  private:
   template <class T>
   void update_batch(const T* x, int n);
+  template <class T>
+  void update_one(const T* x);  // update_batch(x, 1), bit for bit, without its scratch
 
   std::vector<double> mean_, var_;
   double count_ = kInitialCount;
