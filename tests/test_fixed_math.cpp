@@ -1,6 +1,7 @@
 // util/fixed_math and util/fixed_dense: accurate against libm and a double-precision reference,
 // and the same bits whichever path computes a dense layer.
 #include <cmath>
+#include <cstring>
 #include <cstdint>
 #include <random>
 #include <vector>
@@ -126,6 +127,71 @@ TEST_CASE("a dense layer gives the same bits for a column alone and in any batch
     CHECK(identical == rows * batch);
     CHECK(close == rows * batch);
   }
+}
+
+namespace {
+
+// The sums of util/fixed_dense.hpp written as plain scalar loops in the order the header
+// states, element by element: the kernels (tiled, vectorised) must give exactly these bits.
+void affine_in_stated_order(const Layer& l, const float* x, int n, float* y) {
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < l.rows; ++i) {
+      float p[8] = {};
+      for (int k = 0; k < l.cols; ++k) p[k % 8] += l.W[i * l.cols + k] * x[j * l.cols + k];
+      y[j * l.rows + i] = l.b[i] + (((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7])));
+    }
+}
+void add_outer_in_stated_order(const float* d, int rows, const float* x, int cols, int n, float* dW) {
+  for (int i = 0; i < rows; ++i)
+    for (int k = 0; k < cols; ++k)
+      for (int j = 0; j < n; ++j) dW[i * cols + k] += d[j * rows + i] * x[j * cols + k];
+}
+void transposed_in_stated_order(const float* W, int rows, int cols, const float* d, int n, float* out) {
+  for (int j = 0; j < n; ++j)
+    for (int k = 0; k < cols; ++k) {
+      float s = 0.0f;
+      for (int i = 0; i < rows; ++i) s += W[i * cols + k] * d[j * rows + i];
+      out[j * cols + k] = s;
+    }
+}
+
+bool same_bits(const std::vector<float>& a, const std::vector<float>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(float) * a.size()) == 0;
+}
+
+}  // namespace
+
+TEST_CASE("the dense kernels give the bits of their stated summation order", "[fixed_math][dense]") {
+  // Shapes around every tile and vector width (1..9 rows or columns, 8k +- 1, the networks'
+  // 64 x 64, 64 x 4..10 and 1 x 64), batches of 1 (a rollout step), odd sizes and 64.
+  std::mt19937_64 rng(5);
+  std::normal_distribution<float> nd(0.0f, 1.0f);
+  int shapes = 0;
+  for (int rows : {1, 2, 3, 4, 5, 7, 9, 13, 64})
+    for (int cols : {1, 3, 4, 6, 8, 9, 10, 15, 17, 64})
+      for (int n : {1, 2, 3, 5, 8, 64}) {
+        const Layer l = random_layer(rows, cols, rng);
+        std::vector<float> x(static_cast<size_t>(cols) * n), d(static_cast<size_t>(rows) * n);
+        for (float& v : x) v = nd(rng);
+        for (float& v : d) v = nd(rng);
+        if (shapes % 7 == 0 && x.size() > 1) x[0] = -0.0f;  // a signed zero among the inputs
+        std::vector<float> y(static_cast<size_t>(rows) * n), y_ref(y.size());
+        fixed::affine(l.W.data(), l.b.data(), rows, cols, x.data(), n, y.data());
+        affine_in_stated_order(l, x.data(), n, y_ref.data());
+        std::vector<float> dW(l.W), dW_ref(l.W);  // accumulates onto what is there
+        fixed::add_outer(d.data(), rows, x.data(), cols, n, dW.data());
+        add_outer_in_stated_order(d.data(), rows, x.data(), cols, n, dW_ref.data());
+        std::vector<float> out(static_cast<size_t>(cols) * n, 7.0f), out_ref(out.size());
+        fixed::transposed_product(l.W.data(), rows, cols, d.data(), n, out.data());
+        transposed_in_stated_order(l.W.data(), rows, cols, d.data(), n, out_ref.data());
+        INFO(rows << " x " << cols << ", " << n << " columns");
+        REQUIRE(same_bits(y, y_ref));
+        REQUIRE(same_bits(dW, dW_ref));
+        REQUIRE(same_bits(out, out_ref));
+        REQUIRE(dW != l.W);  // guard: the gradient moved
+        ++shapes;
+      }
+  CHECK(shapes == 9 * 10 * 6);
 }
 
 TEST_CASE("the backward kernels match a double-precision reference", "[fixed_math][dense]") {
