@@ -132,6 +132,11 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   endif()
 endif()
 set_source_files_properties(src/util/fixed_dense.cpp PROPERTIES COMPILE_OPTIONS "${NLINKRL_KERNEL_OPTIONS}")
+# Adam's element-wise loop vectorises only if sqrt need not set errno (its argument is never
+# negative); the SIMD square root and division round as the scalar ones do. (Its own flags
+# make the precompiled header unusable for it.)
+set_source_files_properties(src/rl/flat_adam.cpp PROPERTIES COMPILE_OPTIONS "${NLINKRL_KERNEL_OPTIONS};-fno-math-errno"
+                            SKIP_PRECOMPILE_HEADERS ON)
 target_include_directories(nlinkrl_core PUBLIC include ${CMAKE_BINARY_DIR}/generated)
 nlinkrl_unity(nlinkrl_core 8)
 target_compile_options(nlinkrl_core PRIVATE ${NLINKRL_WARNINGS})

@@ -8,6 +8,7 @@
 
 #include "nlinkrl/rl/ppo_config.hpp"
 #include "nlinkrl/rl/actor_critic.hpp"
+#include "nlinkrl/rl/flat_adam.hpp"
 #include "nlinkrl/rl/rollout_buffer.hpp"
 
 namespace nlinkrl {
@@ -19,22 +20,6 @@ struct PpoLosses {
   double entropy = 0;
   double approx_kl = 0;
   double clip_fraction = 0;
-};
-
-// Adam on one flat parameter vector, numerically as torch.optim.Adam (betas 0.9, 0.999).
-class FlatAdam {
- public:
-  FlatAdam(std::int64_t size, double lr, double eps);
-  void step(float* params, const float* grad);
-  void set_learning_rate(double lr) { lr_ = static_cast<float>(lr); }  // a schedule's value
-  Eigen::VectorXf& exp_avg() { return m_; }
-  Eigen::VectorXf& exp_avg_sq() { return v_; }
-  std::int64_t& steps() { return t_; }
-
- private:
-  float lr_, eps_, beta1_ = 0.9f, beta2_ = 0.999f;
-  std::int64_t t_ = 0;
-  Eigen::VectorXf m_, v_;
 };
 
 // Loss terms and d loss / d params of one minibatch by analytic backpropagation (the fast
