@@ -4,6 +4,7 @@
 # summary.json without wall_s/time_s, policy.pt bytes.
 A=$1; B=$2; OUT=$3
 set -u
+rm -rf "$OUT/A" "$OUT/B"  # run folders of an earlier call would be in the way
 mkdir -p $OUT
 printf '[run]\ncheckpoint_every = 1\n' > $OUT/every.toml
 cases=(
@@ -16,6 +17,8 @@ cases=(
  "ad1|--links 1 --seed 4 --cl-values 1,4 --cl-adaptive"
  "k4|--links 1 --seed 5 --copies 4"
  "l3|--links 3 --seed 0 --max-steps 25600"
+ "rb2|--links 2 --seed 0 --preset robust"
+ "rbk|--links 1 --seed 6 --preset robust --copies 3 --normalize-reward on"
 )
 fail=0
 for c in "${cases[@]}"; do
