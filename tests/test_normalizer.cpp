@@ -105,6 +105,49 @@ TEST_CASE("RunningMeanStd pools batches as SB3 does: prior count 1e-4, populatio
   CHECK_THROWS_WITH(RunningMeanStd::from_json(two.to_json(), 3, "t"), Catch::Contains("3 expected"));
 }
 
+TEST_CASE("RunningMeanStd: one sample at a time equals the batch formula bit for bit", "[normalizer]") {
+  // update(x, 1) takes a shorter path (a rollout step of one copy); the reference is the
+  // general formula, update_from_moments with the sample as the batch mean, variance
+  // 0 + (x - (0 + x))^2 and count 1. Includes -0, a denormal float, a huge value and a non-finite one.
+  const int dim = 5;
+  RunningMeanStd fast(dim), general(dim);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double special[] = {-0.0, 0.0, 1e-40, -1e30, 1e-8};
+  int compared = 0;
+  for (int step = 0; step < 2000; ++step) {
+    std::vector<float> x(dim);
+    for (int j = 0; j < dim; ++j)
+      x[j] = step % 97 == j ? static_cast<float>(special[j]) : static_cast<float>(std::ldexp(u(rng), j * 3 - 6));
+    std::vector<double> m(dim), v(dim);
+    for (int j = 0; j < dim; ++j) {
+      m[j] = 0.0 + static_cast<double>(x[j]);
+      const double e = static_cast<double>(x[j]) - m[j];
+      v[j] = 0.0 + e * e;
+    }
+    fast.update(x.data(), 1);
+    general.update_from_moments(m, v, 1.0);
+    for (int j = 0; j < dim; ++j) {
+      REQUIRE(std::signbit(fast.mean()[j]) == std::signbit(general.mean()[j]));
+      REQUIRE(fast.mean()[j] == general.mean()[j]);
+      REQUIRE(fast.var()[j] == general.var()[j]);
+      ++compared;
+    }
+    REQUIRE(fast.count() == general.count());
+  }
+  CHECK(compared == 2000 * dim);
+  CHECK(fast.mean()[0] != 0.0);  // guard: the statistics moved
+  // A non-finite sample spoils both the same way (NaN from inf - inf).
+  const float inf[] = {INFINITY, 0, 0, 0, 0};
+  RunningMeanStd a = fast;
+  a.update(inf, 1);
+  std::vector<double> m = {INFINITY, 0, 0, 0, 0}, v = {std::nan(""), 0, 0, 0, 0};
+  general.update_from_moments(m, v, 1.0);
+  CHECK(std::isnan(a.var()[0]));
+  CHECK(std::isnan(general.var()[0]));
+  CHECK(a.mean()[0] == general.mean()[0]);
+}
+
 TEST_CASE("ObsNormalizer: clip((x - mean) / sqrt(var + 1e-8), +-10) with frozen statistics", "[normalizer]") {
   ObsNormalizer n(2);
   Eigen::MatrixXf batch(2, 2);
@@ -352,6 +395,33 @@ TEST_CASE("config layers: preset, then config file, then flags; unknown presets 
   r = test::run_cli("train --preset ../presets/paper --quiet --out " + dir + "/path 2>&1 >/dev/null", false);
   CHECK(r.code == 2);
   CHECK_THAT(r.out, Catch::Contains("unknown preset '../presets/paper'"));
+}
+
+TEST_CASE("run.train_x_init widens the training resets, not the tests", "[config][train]") {
+  const TrainConfig d = TrainConfig::defaults(1);
+  CHECK(d.training_task().x_init == d.task.x_init);  // 0: one range for both, the paper's
+  const TrainConfig w = TrainConfig::from_toml_string("[run]\ntrain_x_init = 0.3\n", "t", 1);
+  CHECK(w.training_task().x_init == 0.3);
+  CHECK(w.task.x_init == d.task.x_init);  // the evaluation protocol's range stays the task's
+  CHECK(TrainConfig::from_toml_string(w.to_toml(), "back", 1).train_x_init == 0.3);
+  CHECK_THROWS_WITH(TrainConfig::from_toml_string("[run]\ntrain_x_init = -0.1\n", "t", 1),
+                    Catch::Contains("train_x_init must be in 0..10"));
+  CHECK_THROWS_WITH(TrainConfig::from_toml_string("[run]\ntrain_x_init = nan\n", "t", 1),
+                    Catch::Contains("train_x_init"));
+  // Through the trainer: the task's own range given explicitly is the default run bit for bit;
+  // a wider one changes the rollouts from the first on.
+  const std::string dir = test::fresh_dir("norm", "train_x_init", true);
+  const std::string common = " --links 1 --seed 2 --max-steps 2560 --quiet --out " + dir;
+  REQUIRE(test::run_cli("train" + common + "/default").code == 0);
+  REQUIRE(test::run_cli("train --train-x-init 0.05" + common + "/same").code == 0);
+  REQUIRE(test::run_cli("train --train-x-init 0.6" + common + "/wide").code == 0);
+  const auto base = data_rows(dir + "/default");
+  REQUIRE(base.size() == 2);
+  CHECK(data_rows(dir + "/same") == base);
+  const auto wide = data_rows(dir + "/wide");
+  REQUIRE(wide.size() == 2);
+  CHECK(std::stod(wide[0].at(2)) < std::stod(base[0].at(2)));  // mean reward: farther starts, more falls
+  CHECK(TrainConfig::from_toml_file(dir + "/wide/config.toml").train_x_init == 0.6);  // recorded in the run
 }
 
 TEST_CASE("presets/paper.toml is the default bit for bit; presets/robust.toml loads", "[config][preset][train]") {

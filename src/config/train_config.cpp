@@ -87,6 +87,7 @@ std::vector<Field> fields(TrainConfig& c) {
       {"run", "seed", &c.seed},
       {"run", "max_steps", &c.max_steps},
       {"run", "copies", &c.copies},
+      {"run", "train_x_init", &c.train_x_init},
       {"run", "checkpoint_every", &c.checkpoint_every},
       {"run", "keep_checkpoints", &c.keep_checkpoints},
   };
@@ -205,6 +206,12 @@ TrainConfig TrainConfig::defaults(int links) {
 
 long TrainConfig::default_n_learn(int links) { return links == 1 ? 80000 : links == 2 ? 150000 : 350000; }
 
+TaskParams TrainConfig::training_task() const {
+  TaskParams t = task;
+  if (train_x_init > 0) t.x_init = train_x_init;
+  return t;
+}
+
 TrainConfig TrainConfig::from_toml_file(const std::string& path, int links_override) {
   return from_toml_files({path}, links_override);
 }
@@ -304,6 +311,8 @@ void TrainConfig::validate() const {
   require(action == "continuous" || action == "discrete",
           fmt::format("action must be continuous or discrete, got '{}'", action));
   require(copies >= 1 && copies <= 1024, fmt::format("copies must be in 1..1024, got {}", copies));
+  require(std::isfinite(train_x_init) && train_x_init >= 0 && train_x_init <= 10,
+          fmt::format("train_x_init must be in 0..10 (0: the task's x_init), got {}", train_x_init));
   require(static_cast<long>(rollout_steps()) * copies <= 10000000,
           fmt::format("a rollout of {} steps x {} copies is above the limit of 10^7 transitions", rollout_steps(), copies));
   // A budget below one rollout would still run a whole rollout: refuse it rather than overrun.

@@ -146,7 +146,7 @@ class TrainingRun {
         f_max_(model_.task().force_max),
         budget_(config.budget()),
         action_name_(config.discrete() ? "discrete" : "continuous"),
-        envs_(model_, K_, config.seed),
+        envs_(PendulumModel(config.model, config.training_task()), K_, config.seed),
         policy_(D_, NetworkShape::of(config.ppo), config.discrete(), config.ppo.log_std_init, config.seed),
         ppo_(policy_, config.ppo),
         buffer_(n_steps_, K_, D_, 1),

@@ -29,6 +29,8 @@ struct TrainConfig {
                                       // default_n_learn)
   long max_steps = 0;                 // 0 = n_learn
   int copies = 1;                     // environment copies stepped together
+  double train_x_init = 0;            // training episodes start uniform in +-train_x_init; 0 = task.x_init
+                                      // (the paper's: training and tests from one range)
   int checkpoint_every = 5;           // rollouts between checkpoints
   int keep_checkpoints = 3;
 
@@ -49,6 +51,8 @@ struct TrainConfig {
   long budget() const { return max_steps > 0 ? max_steps : n_learn; }
   int rollout_steps() const { return ppo.n_steps > 0 ? ppo.n_steps : task.max_episode_steps; }
   bool discrete() const { return action == "discrete"; }
+  // The task the training copies run: the task, with train_x_init as its reset range if set.
+  TaskParams training_task() const;
   TestError test_error() const { return parse_test_error(eval.test_error, "eval.test_error"); }
 };
 
