@@ -1,6 +1,7 @@
 #include "nlinkrl/util/fixed_dense.hpp"
 
 #include <cstring>
+#include <vector>
 
 #include "nlinkrl/util/fixed_math.hpp"
 
@@ -26,15 +27,14 @@ inline float combine(v4 lo, v4 hi) {
   return ((lo[0] + lo[1]) + (lo[2] + lo[3])) + ((hi[0] + hi[1]) + (hi[2] + hi[3]));
 }
 
-// affine for the R x C outputs of rows i0.., columns j0..: each as its eight partial sums in
-// two registers, the R rows of W and the C columns of x loaded once per block of 8 k and used
+// affine for the R x C outputs of rows i0.., columns j0.. (cols a multiple of 8): each as its
+// eight partial sums in two registers, the R rows of W and the C columns of x loaded once per block of 8 k and used
 // R x C times (independent sums, so the adds pipeline instead of waiting on one another).
 template <int R, int C>
 [[gnu::always_inline]] inline void affine_tile(const float* W, const float* b, int rows, int cols, const float* x, int i0, int j0,
                         float* y) {
   v4 lo[R][C] = {}, hi[R][C] = {};
-  const int full = cols / 8 * 8;
-  for (int k = 0; k < full; k += 8) {
+  for (int k = 0; k < cols; k += 8) {
     v4 xl[C], xh[C];
     for (int c = 0; c < C; ++c) {
       const float* xc = x + static_cast<std::size_t>(j0 + c) * cols + k;
@@ -47,22 +47,6 @@ template <int R, int C>
       for (int c = 0; c < C; ++c) {
         lo[r][c] += wl * xl[c];
         hi[r][c] += wh * xh[c];
-      }
-    }
-  }
-  if (full < cols) {
-    // The last cols - full terms, zero-padded: the unused lanes add 0 * 0 = +0, which leaves
-    // them as they are (a partial sum that starts at +0 is never -0).
-    const int tail = cols - full;
-    float xt[C][8] = {}, wt[8] = {};
-    for (int c = 0; c < C; ++c)
-      std::memcpy(xt[c], x + static_cast<std::size_t>(j0 + c) * cols + full, sizeof(float) * tail);
-    for (int r = 0; r < R; ++r) {
-      std::memcpy(wt, W + static_cast<std::size_t>(i0 + r) * cols + full, sizeof(float) * tail);
-      const v4 wl = load4(wt), wh = load4(wt + 4);
-      for (int c = 0; c < C; ++c) {
-        lo[r][c] += wl * load4(xt[c]);
-        hi[r][c] += wh * load4(xt[c] + 4);
       }
     }
   }
@@ -170,13 +154,41 @@ void transposed_columns(const float* W, int rows, int cols, const float* d, floa
     }
 }
 
+// The stated sums one output at a time, for a single column of a layer whose width is not a
+// multiple of 8 (a network's first layer in a rollout step: a few terms per output).
+void affine_scalar(const float* W, const float* b, int rows, int cols, const float* x, float* y) {
+  for (int i = 0; i < rows; ++i) {
+    const float* w = W + static_cast<std::size_t>(i) * cols;
+    float p[8] = {};
+    for (int k = 0; k < cols; ++k) p[k % 8] += w[k] * x[k];
+    y[i] = b[i] + (((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7])));
+  }
+}
+
 }  // namespace
 
 void affine(const float* W, const float* b, int rows, int cols, const float* x, int n, float* y) {
   // One column (a rollout step): four rows at a time; a batch: 2 x 2 outputs at a time.
   // Every path computes the documented sums (tests/test_fixed_math.cpp); only the speed differs.
-  if (n == 1) affine_tiles<4, 1>(W, b, rows, cols, x, n, y);
-  else affine_tiles<2, 2>(W, b, rows, cols, x, n, y);
+  if (cols % 8 == 0) {
+    if (n == 1) affine_tiles<4, 1>(W, b, rows, cols, x, n, y);
+    else affine_tiles<2, 2>(W, b, rows, cols, x, n, y);
+    return;
+  }
+  if (n == 1) return affine_scalar(W, b, rows, cols, x, y);
+  // Other widths: W and x zero-padded to a multiple of 8 first. A padded term adds 0 * 0 = +0
+  // to its partial sum, which leaves it as it is (a sum that starts at +0 is never -0).
+  const int padded = (cols + 7) / 8 * 8;
+  thread_local std::vector<float> w_pad, x_pad;
+  w_pad.assign(static_cast<std::size_t>(rows) * padded, 0.0f);
+  x_pad.assign(static_cast<std::size_t>(n) * padded, 0.0f);
+  for (int i = 0; i < rows; ++i)
+    std::memcpy(w_pad.data() + static_cast<std::size_t>(i) * padded, W + static_cast<std::size_t>(i) * cols,
+                sizeof(float) * cols);
+  for (int j = 0; j < n; ++j)
+    std::memcpy(x_pad.data() + static_cast<std::size_t>(j) * padded, x + static_cast<std::size_t>(j) * cols,
+                sizeof(float) * cols);
+  affine_tiles<2, 2>(w_pad.data(), b, rows, padded, x_pad.data(), n, y);
 }
 
 void tanh_in_place(float* v, std::size_t size) {
