@@ -137,6 +137,11 @@ set_source_files_properties(src/util/fixed_dense.cpp PROPERTIES COMPILE_OPTIONS 
 # make the precompiled header unusable for it.)
 set_source_files_properties(src/rl/flat_adam.cpp PROPERTIES COMPILE_OPTIONS "${NLINKRL_KERNEL_OPTIONS};-fno-math-errno"
                             SKIP_PRECOMPILE_HEADERS ON)
+# The same for the observation normaliser's per-step loops (its variance update, square roots
+# and division), which run once per rollout step.
+set_source_files_properties(src/rl/running_mean_std.cpp src/rl/obs_normalizer.cpp src/util/normalize_columns.cpp
+                            PROPERTIES COMPILE_OPTIONS "${NLINKRL_KERNEL_OPTIONS};-fno-math-errno"
+                            SKIP_PRECOMPILE_HEADERS ON)
 target_include_directories(nlinkrl_core PUBLIC include ${CMAKE_BINARY_DIR}/generated)
 nlinkrl_unity(nlinkrl_core 8)
 target_compile_options(nlinkrl_core PRIVATE ${NLINKRL_WARNINGS})

@@ -70,6 +70,29 @@ void bench_rollout(benchmark::State& st, int links, bool with_curriculum = false
   st.counters["steps_per_s"] = benchmark::Counter(static_cast<double>(st.iterations()), benchmark::Counter::kIsRate);
 }
 
+// The normaliser's own work in a rollout step of one copy, alone: count the observation, then
+// normalise it (ppo.normalize_obs). The observations are 256 states a rollout could see,
+// cycled, so the statistics keep moving as in training. ns_per_step / (1 / steps_per_s of
+// ppo/rollout) is its share of a step, measured without the rest of the step's noise.
+void bench_normalizer(benchmark::State& st, int links) {
+  const PendulumModel model = model_of(links);
+  PendulumBatch envs(model, 256, 5);
+  envs.reset_all();
+  const Eigen::MatrixXf states = envs.states().transpose().cast<float>();
+  ObsNormalizer normalizer(model.state_dim());
+  Eigen::MatrixXf obs(model.state_dim(), 1);
+  Eigen::Index k = 0;
+  for (auto _ : st) {
+    obs = states.col(k);
+    if (++k == states.cols()) k = 0;
+    normalizer.update(obs);
+    normalizer.normalize(obs);
+    benchmark::DoNotOptimize(obs.data());
+  }
+  st.counters["ns_per_step"] = benchmark::Counter(static_cast<double>(st.iterations()) * 1e-9,
+                                                  benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
 void bench_update(benchmark::State& st, int links, bool autograd, const NetworkShape& shape = {}) {
   const PendulumModel model = model_of(links);
   ActorCritic policy(model.state_dim(), shape, false, 0.0, 1);
@@ -187,6 +210,9 @@ void register_ppo_benchmarks() {
                    {{"bench", "rollout"}, {"links", links}, {"copies", 1}, {"normalize_obs", true}},
                    [links](benchmark::State& st) { bench_rollout(st, links, false, true); });
   }
+  for (int links : {1, 2, 3})
+    register_bench(fmt::format("ppo/normalizer/links:{}", links), {{"bench", "normalizer"}, {"links", links}},
+                   [links](benchmark::State& st) { bench_normalizer(st, links); });
   for (bool autograd : {false, true})
     register_bench(fmt::format("ppo/minibatch_update/{}", autograd ? "torch" : "eigen"),
                    {{"bench", "minibatch_update"}, {"backend", autograd ? "torch" : "eigen"}, {"links", 1}, {"batch", 64}},
