@@ -7,6 +7,8 @@ set -u
 rm -rf "$OUT/A" "$OUT/B"  # run folders of an earlier call would be in the way
 mkdir -p $OUT
 printf '[run]\ncheckpoint_every = 1\n' > $OUT/every.toml
+# Round 1 of the robust preset, written out so that binaries older than a preset's keys run it.
+printf '[ppo]\nnormalize_obs = true\nent_coef = 1e-08\n[eval]\ntrigger = "every"\nconfirm_sets = 5\n' > $OUT/robust1.toml
 cases=(
  "l1s0|--links 1 --seed 0"
  "l1s1|--links 1 --seed 1"
@@ -17,8 +19,8 @@ cases=(
  "ad1|--links 1 --seed 4 --cl-values 1,4 --cl-adaptive"
  "k4|--links 1 --seed 5 --copies 4"
  "l3|--links 3 --seed 0 --max-steps 25600"
- "rb2|--links 2 --seed 0 --preset robust"
- "rbk|--links 1 --seed 6 --preset robust --copies 3 --normalize-reward on"
+ "rb2|--links 2 --seed 0 --config $OUT/robust1.toml"
+ "rbk|--links 1 --seed 6 --config $OUT/robust1.toml --copies 3 --normalize-reward on"
 )
 fail=0
 for c in "${cases[@]}"; do
