@@ -51,7 +51,7 @@ template <int R, int C>
     }
   }
   if constexpr (R * C == 4) {
-    // Four outputs combined at once: lane o of lane_l(...) is partial sum l of output o, so
+    // Four outputs combined at once: lane o of lane(v, l) is partial sum l of output o, so
     // the lane-wise sums are combine()'s, output by output.
     v4 l[4], h[4];
     float bias[4], out[4];
@@ -89,7 +89,7 @@ void affine_tiles(const float* W, const float* b, int rows, int cols, const floa
   }
 }
 
-// dW(i, k..k+4W-1) += sum_j d(i, j) x(k.., j) for rows i0..i0+R-1: the R x 4W elements held in
+// dW(i, k..k+4Wv-1) += sum_j d(i, j) x(k.., j) for rows i0..i0+R-1: the R x 4Wv elements held in
 // registers through the whole sum over j (ascending), each x segment loaded once per j.
 template <int R, int Wv>
 [[gnu::always_inline]] inline void add_outer_tile(const float* d, int rows, const float* x, int cols, int n, float* dW, int i0, int k) {
@@ -123,8 +123,8 @@ void add_outer_rows(const float* d, int rows, const float* x, int cols, int n, f
     }
 }
 
-// out(k..k+4W-1, j) = sum_i W(i, k..) d(i, j) for columns j0..j0+C-1, ascending i from +0:
-// the C x 4W sums in registers, each segment of W's row loaded once per i.
+// out(k..k+4Wv-1, j) = sum_i W(i, k..) d(i, j) for columns j0..j0+C-1, ascending i from +0:
+// the C x 4Wv sums in registers, each segment of W's row loaded once per i.
 template <int C, int Wv>
 [[gnu::always_inline]] inline void transposed_tile(const float* W, int rows, int cols, const float* d, float* out, int j0, int k) {
   v4 acc[C][Wv] = {};
@@ -161,7 +161,7 @@ void affine_scalar(const float* W, const float* b, int rows, int cols, const flo
     const float* w = W + static_cast<std::size_t>(i) * cols;
     float p[8] = {};
     for (int k = 0; k < cols; ++k) p[k % 8] += w[k] * x[k];
-    y[i] = b[i] + (((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7])));
+    y[i] = b[i] + combine(load4(p), load4(p + 4));
   }
 }
 
