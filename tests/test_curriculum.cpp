@@ -225,6 +225,9 @@ TEST_CASE("fixed curriculum resume state: configuration only, checked on restore
   CHECK_THROWS_WITH(same.from_json(AdaptiveCurriculum({1, 8}).to_json()), Contains("'adaptive'"));
   CHECK_THROWS_AS(make_curriculum(nlohmann::json::object()), UserError);
   CHECK_THROWS_AS(make_curriculum(nlohmann::json{{"type", "schedule"}}), UserError);
+  nlohmann::json bad = j;
+  bad["stages"][1]["decay_step"] = 9000.5;  // converting it to long would truncate (or be undefined)
+  CHECK_THROWS_WITH(make_curriculum(bad), Contains("curriculum state decay_step = 9000.5 is not a whole number"));
 }
 
 TEST_CASE("the trainer can hold either curriculum through CurriculumPolicy", "[curriculum]") {

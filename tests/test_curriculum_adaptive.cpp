@@ -127,6 +127,9 @@ TEST_CASE("adaptive state round-trips through to_json / from_json", "[curriculum
   bad = j;
   bad.erase("max_step");  // e.g. a resume state written by the old threshold rule
   CHECK_THROWS_WITH(b.from_json(bad), Contains("malformed"));
+  bad = j;
+  bad["state"]["rollouts"] = 1e300;  // converting it to long would be undefined
+  CHECK_THROWS_WITH(b.from_json(bad), Contains("curriculum state rollouts = 1e+300 is not a whole number"));
 
   AdaptiveCurriculum direct({1.0, 0.3, 0.7}, p, 0.2);
   direct.restore(b.state());

@@ -12,6 +12,7 @@
 #include "nlinkrl/rl/actor_controller.hpp"
 #include "nlinkrl/rl/actor_export.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/json_integer.hpp"
 #include "temp_dir.hpp"
 
 using namespace nlinkrl;
@@ -239,6 +240,29 @@ TEST_CASE("fuzz regressions: a meta.json of the wrong shape is a one-line UserEr
     ++inputs;
   }
   CHECK(inputs >= 3);
+}
+
+// Every integer nlinkrl reads back from its own JSON goes through json_integer_as: a float, a
+// fraction or a value the type cannot hold is a one-line UserError, never a conversion (3.3e81
+// into an int is undefined; fuzz_policy_meta found it in meta.json's format_version).
+TEST_CASE("JSON integers: only whole numbers the type holds are read", "[io][errors]") {
+  using nlohmann::json;
+  CHECK(json_integer_as<int>(json(7), "x") == 7);
+  CHECK(json_integer_as<int>(json(-2147483648LL), "x") == -2147483648LL);
+  CHECK(json_integer_as<long>(json(9223372036854775807ULL), "x") == 9223372036854775807L);  // parsed as unsigned
+  CHECK(json_integer_as<std::uint8_t>(json(255), "x") == 255);
+  CHECK_THROWS_WITH(json_integer_as<int>(json::parse("3.33333e81"), "meta.format_version"),
+                    "meta.format_version = 3.33333e+81 is not a whole number in -2147483648..2147483647");
+  CHECK_THROWS_WITH(json_integer_as<int>(json(2.0), "x"), Catch::Contains("not a whole number"));  // 2.0 is a float
+  CHECK_THROWS_WITH(json_integer_as<int>(json(4294967297LL), "x"), Catch::Contains("4294967297 is not"));
+  CHECK_THROWS_WITH(json_integer_as<long>(json(18446744073709551615ULL), "x"), Catch::Contains("is not"));
+  CHECK_THROWS_WITH(json_integer_as<std::uint8_t>(json(256), "x"), "x = 256 is not a whole number in 0..255");
+  CHECK_THROWS_WITH(json_integer_as<std::uint8_t>(json(-1), "x"), Catch::Contains("-1 is not"));
+  CHECK_THROWS_WITH(json_integer_as<int>(json("2"), "x"), Catch::Contains("\"2\" is not"));
+  CHECK_THROWS_WITH(json_integer_as<int>(json(true), "x"), Catch::Contains("true is not"));
+  CHECK(json_integers_as<int>(json::parse("[1, -2, 3]"), "v") == std::vector<int>{1, -2, 3});
+  CHECK_THROWS_WITH(json_integers_as<int>(json::parse("[1, 2.5]"), "v"), Catch::Contains("v[1] = 2.5 is not"));
+  CHECK_THROWS_WITH(json_integers_as<int>(json(3), "v"), "v is not an array");
 }
 
 // The task table's two sizes are not the model's: n_learn is the training's budget, n_test the

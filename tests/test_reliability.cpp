@@ -230,7 +230,7 @@ TEST_CASE("an unusable newest checkpoint is named and the next one used; the res
   fs::copy(resumed, base + "/copy_shape", fs::copy_options::recursive);
   r = run_cli("train --resume " + base + "/copy_shape --max-steps 5120 --quiet");
   CHECK(r.code == 0);
-  CHECK_THAT(r.out, Catch::Contains("resume state has a missing or mistyped field"));
+  CHECK_THAT(r.out, Catch::Contains("resume state timesteps = \"many\" is not a whole number"));
 
   // With every checkpoint damaged there is nothing to resume: one line, exit 2.
   for (const auto& e : fs::directory_iterator(checkpoints.checkpoint_dir()))
@@ -365,4 +365,14 @@ TEST_CASE("a resume file with a number too large for a double is not valid JSON"
   const std::string text = R"({"timesteps": 2.8e71615466650})";
   CHECK_THROWS_AS(nlinkrl::read_resume_state(text, "r.json"), nlinkrl::UserError);
   CHECK_THROWS_WITH(nlinkrl::read_resume_state(text, "r.json"), Catch::Contains("resume file 'r.json' is not valid JSON"));
+}
+
+// tests/fuzz/regressions/resume_state: a counter that is a float, or a whole number its type
+// cannot hold, would have been converted (undefined for 1e300) or wrapped.
+TEST_CASE("a resume file whose counters are not whole numbers of their type is refused", "[reliability][resume]") {
+  for (const char* text : {R"({"format": "nlinkrl-resume", "timesteps": 1e300})",
+                           R"({"format": "nlinkrl-resume", "timesteps": 0, "rollouts": 4294967297})"}) {
+    INFO(text);
+    CHECK_THROWS_WITH(nlinkrl::read_resume_state(text, "r.json"), Catch::Contains("is not a whole number"));
+  }
 }

@@ -8,6 +8,7 @@
 
 #include "nlinkrl/curriculum/schedule.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/json_integer.hpp"
 
 namespace nlinkrl {
 
@@ -97,7 +98,7 @@ AdaptiveCurriculum AdaptiveCurriculum::from_json_config(const nlohmann::json& j)
     AdaptiveCurriculum a(j.at("control_values").get<std::vector<double>>(), p,
                          j.at("zeta").get<double>());
     const auto& s = j.at("state");
-    a.restore({s.at("level").get<double>(), s.at("rollouts").get<long>()});
+    a.restore({s.at("level").get<double>(), json_integer_as<long>(s.at("rollouts"), "curriculum state rollouts")});
     return a;
   } catch (const nlohmann::json::exception& e) {
     throw UserError(fmt::format("curriculum state: malformed adaptive curriculum ({})", e.what()));

@@ -8,6 +8,7 @@
 
 #include "nlinkrl/env/pendulum_batch.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/json_integer.hpp"
 
 namespace nlinkrl {
 
@@ -115,7 +116,7 @@ Curriculum Curriculum::from_json_config(const nlohmann::json& j) {
                                   j.at("type").get<std::string>()));
     std::vector<ScheduleStage> stages;
     for (const auto& s : j.at("stages"))
-      stages.push_back({s.at("values").get<std::vector<double>>(), s.at("decay_step").get<long>()});
+      stages.push_back({s.at("values").get<std::vector<double>>(), json_integer_as<long>(s.at("decay_step"), "curriculum state decay_step")});
     return Curriculum(Schedule(std::move(stages)),
                       parse_decay_function(j.at("decay").get<std::string>()),
                       j.at("factor").get<double>(), j.at("zeta").get<double>());

@@ -13,6 +13,7 @@
 #include "nlinkrl/io/policy_file.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/json_integer.hpp"
 #include "nlinkrl/util/read_file.hpp"
 
 namespace nlinkrl {
@@ -35,22 +36,22 @@ ResumeState ResumeState::from_json(const nlohmann::json& j) {
   ResumeState s;
   try {
     if (j.value("format", "") != "nlinkrl-resume") throw UserError("not an nlinkrl resume file");
-    j.at("timesteps").get_to(s.timesteps);
-    j.at("rollouts").get_to(s.rollouts);
-    j.at("evaluations").get_to(s.evaluations);
+    s.timesteps = json_integer_as<decltype(s.timesteps)>(j.at("timesteps"), "resume state timesteps");
+    s.rollouts = json_integer_as<decltype(s.rollouts)>(j.at("rollouts"), "resume state rollouts");
+    s.evaluations = json_integer_as<decltype(s.evaluations)>(j.at("evaluations"), "resume state evaluations");
     j.at("last_loss").get_to(s.last_loss);
     j.at("has_loss").get_to(s.has_loss);
     j.at("wall_s").get_to(s.wall_s);
     j.at("params").get_to(s.params);
     j.at("adam_m").get_to(s.adam_m);
     j.at("adam_v").get_to(s.adam_v);
-    j.at("adam_steps").get_to(s.adam_steps);
+    s.adam_steps = json_integer_as<decltype(s.adam_steps)>(j.at("adam_steps"), "resume state adam_steps");
     j.at("rng_policy").get_to(s.rng_policy);
     j.at("rng_shuffle").get_to(s.rng_shuffle);
     j.at("rng_env").get_to(s.rng_env);
     j.at("env_states").get_to(s.env_states);
-    j.at("episode_steps").get_to(s.episode_steps);
-    j.at("episode_starts").get_to(s.episode_starts);
+    s.episode_steps = json_integers_as<int>(j.at("episode_steps"), "resume state episode_steps");
+    s.episode_starts = json_integers_as<std::uint8_t>(j.at("episode_starts"), "resume state episode_starts");
     s.curriculum = j.at("curriculum");
     j.at("success").get_to(s.success);
     if (j.contains("normalizer")) s.normalizer = j.at("normalizer");

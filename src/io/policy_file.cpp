@@ -16,6 +16,7 @@
 #include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/json_integer.hpp"
 
 namespace nlinkrl {
 
@@ -45,18 +46,10 @@ template <class T>
 T field(const nlohmann::json& j, const char* section, const char* key) {
   try {
     const auto& v = j.at(section).at(key);
-    if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
-      // Whole numbers only, within the type: JSON's get<int> would truncate 2.5 and wrap 2^32+1.
-      const bool in_range = v.is_number_integer() &&
-                            (v.is_number_unsigned() ? v.get<std::uint64_t>() <= static_cast<std::uint64_t>(
-                                                                                   std::numeric_limits<T>::max())
-                                                    : v.get<std::int64_t>() >= std::numeric_limits<T>::min() &&
-                                                          v.get<std::int64_t>() <= std::numeric_limits<T>::max());
-      if (!in_range)
-        throw UserError(fmt::format("policy metadata {}.{} = {} is not a whole number in {}..{}", section, key,
-                                    v.dump(), std::numeric_limits<T>::min(), std::numeric_limits<T>::max()));
-    }
-    return v.get<T>();
+    if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>)
+      return json_integer_as<T>(v, fmt::format("policy metadata {}.{}", section, key));
+    else
+      return v.get<T>();
   } catch (const nlohmann::json::exception&) {
     throw UserError(fmt::format("policy metadata lacks a valid {}.{}", section, key));
   }
@@ -162,9 +155,14 @@ nlohmann::json parse_policy_meta(const std::string& text, const std::string& pat
   try {
     if (meta.value("format", "") != kPolicyFormat)
       throw UserError(fmt::format("policy file '{}': meta.json is not an nlinkrl policy's", path));
-    if (meta.value("format_version", 0) > kPolicyFormatVersion)
+    // A missing version reads as 0, as before; a present one must be a whole number.
+    const long version = meta.contains("format_version")
+                             ? json_integer_as<long>(meta["format_version"],
+                                                     fmt::format("policy file '{}': meta.json format_version", path))
+                             : 0;
+    if (version > kPolicyFormatVersion)
       throw UserError(fmt::format("policy file '{}' has format version {} (this nlinkrl reads up to {})", path,
-                                  meta.value("format_version", 0), kPolicyFormatVersion));
+                                  version, kPolicyFormatVersion));
     model_from_meta(meta);  // validates the model and task now
     test_error_from_meta(meta);
   } catch (const nlohmann::json::exception& e) {
