@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <sys/wait.h>
 
@@ -251,6 +252,32 @@ TEST_CASE("eval and zone judge by the policy's recorded criterion, and --test-er
   REQUIRE(run("lqr --links 1 --test-error state --out " + dir + "/lqr_state.pt").code == 0);
   CHECK(nlinkrl::test_error_from_meta(nlinkrl::load_policy(dir + "/lqr.pt").meta) == TestError::kPositions);
   CHECK(nlinkrl::test_error_from_meta(nlinkrl::load_policy(dir + "/lqr_state.pt").meta) == TestError::kState);
+}
+
+// lqr --config: the reference controller for a task row of a config file (the 4-link row of
+// docs/robust.md was chosen with it), clamped at that row's force; --links still overrides.
+TEST_CASE("lqr --config designs for the config's model and task row", "[cli][lqr]") {
+  const std::string dir = nlinkrl::test::fresh_dir("cli", "lqr-config", true);
+  std::ofstream(dir + "/task.toml") << "[model]\nlinks = 2\n[task]\nforce_max = 30.0\nx_init = 0.01\n";
+  REQUIRE(run("lqr --config " + dir + "/task.toml --out " + dir + "/two.pt").code == 0);
+  REQUIRE(run("lqr --config " + dir + "/task.toml --links 1 --out " + dir + "/one.pt").code == 0);
+  REQUIRE(run("lqr --links 2 --out " + dir + "/plain.pt").code == 0);
+  for (const auto& [file, links, force] : {std::tuple{"two.pt", 2, 30.0}, std::tuple{"one.pt", 1, 30.0},
+                                           std::tuple{"plain.pt", 2, 40.0}}) {
+    INFO(file);
+    nlinkrl::LoadedPolicy p = nlinkrl::load_policy(dir + "/" + file);
+    CHECK(p.meta.at("links") == links);
+    CHECK(p.meta.at("task").at("force_max") == force);
+    CHECK(p.meta.at("task").at("x_init") == (force == 30.0 ? 0.01 : 0.05));
+    // A state far from upright asks for more than force_max: the module gives exactly +-force_max.
+    const auto out = p.module.forward({torch::full({1, 2 * links + 2}, 1.0)}).toTensor();
+    CHECK(std::abs(out.item<double>()) == force);
+  }
+  std::ofstream(dir + "/bad.toml") << "[task]\nforce_maxx = 30.0\n";
+  const auto bad = run("lqr --config " + dir + "/bad.toml --out " + dir + "/bad.pt");
+  CHECK(bad.code == 2);
+  CHECK(lines(bad.out) == 1);
+  CHECK_THAT(bad.out, Catch::Contains("force_maxx"));
 }
 
 TEST_CASE("train --resume of a run from before the choice continues with 'state' and says so",

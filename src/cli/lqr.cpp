@@ -1,10 +1,12 @@
 // nlinkrl lqr: the discrete-time LQR reference controller of the Eigen model, exported in the
 // policy-file format (TorchScript + meta.json), so `eval` and `zone` take it unchanged.
 #include <memory>
+#include <optional>
 
 #include <fmt/format.h>
 
 #include "commands.hpp"
+#include "nlinkrl/config/train_config.hpp"
 #include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/eval/lqr.hpp"
 #include "nlinkrl/io/lqr_policy.hpp"
@@ -18,15 +20,24 @@ namespace {
 struct LqrFlags {
   ModelOptions model;
   LqrWeights weights;
-  std::string out = "lqr.pt", test_error = test_error_name(TestError::kPositions);
+  std::string out = "lqr.pt", test_error = test_error_name(TestError::kPositions), config_file;
   bool check = false;
 };
 
 int run_lqr(const LqrFlags& f, const CLI::App& app) {
   use_threads(1);
-  reject_ignored_model_flags(f.model, app);
   if (f.model.links < 1) throw UserError(fmt::format("--links must be >= 1, got {}", f.model.links));
-  const PendulumModel model(f.model);
+  // A config file gives the model and the task row (e.g. a 4-link row with another force), so
+  // the reference controller is designed and clamped for the task a training uses.
+  ModelOptions options = f.model;
+  std::optional<TaskParams> task;
+  if (!f.config_file.empty()) {
+    const TrainConfig c = TrainConfig::from_toml_file(f.config_file, app.count("--links") ? f.model.links : 0);
+    options = model_options_with_flags(c.model, f.model, app);
+    task = c.task;
+  }
+  reject_ignored_model_flags(options, app);
+  const PendulumModel model = task ? PendulumModel(options, *task) : PendulumModel(options);
   const LqrDesign d = design_lqr(model, f.weights);
   std::string k;
   for (int i = 0; i < d.K.size(); ++i) k += fmt::format("{}{:.6g}", i ? ", " : "", d.K[i]);
@@ -61,6 +72,8 @@ void add_lqr(CLI::App& root, Runner& run) {
   app->add_option("--q-pos", f->weights.q_pos, "Q weight of x and the angles")->capture_default_str();
   app->add_option("--q-vel", f->weights.q_vel, "Q weight of the rates")->capture_default_str();
   app->add_option("--r", f->weights.r, "R weight of the force")->capture_default_str();
+  app->add_option("--config", f->config_file, "TOML file (as train --config) whose [model] and [task] to use; flags override the model")
+      ->check(CLI::ExistingFile);
   app->add_flag("--check", f->check, "run the evaluation protocol on the written file");
   add_test_error_option(*app, f->test_error, "(recorded in the file; default positions)");
   app->callback([f, app, &run] { run = [f, app] { return run_lqr(*f, *app); }; });
