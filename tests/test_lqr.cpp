@@ -12,6 +12,7 @@
 #include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/util/eigenvalues.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "linear_controller.hpp"
 
 using namespace nlinkrl;
 
@@ -52,6 +53,28 @@ TEST_CASE("LQR closed loop is stable and passes the 2.3 test for N = 1, 2, 3", "
     CHECK(r.passed == r.tests);
     CHECK(r.pass);
   }
+}
+
+// The 4-link row's x_init (docs/robust.md, "4 links"): the LQR reference passes every test of
+// the row's own protocol, and fails many from the 1-3-link rows' +-0.05, so the narrower range
+// is what makes the row a task a controller can meet, not a weaker test.
+TEST_CASE("4 links: LQR passes the row's tests from +-0.01 and fails many from +-0.05", "[lqr]") {
+  use_threads(1);
+  ModelOptions o;
+  o.links = 4;
+  const PendulumModel model(o);
+  REQUIRE(model.task().x_init == 0.01);
+  const LqrDesign d = design_lqr(model);
+  REQUIRE(closed_loop_moduli(d).maxCoeff() < 1.0);
+  LinearController c(d.K, model.task().force_max);
+  EvalProtocol p = EvalProtocol::of(model);
+  REQUIRE(p.n_test == 70);
+  p.n_test = 140;
+  const EvalResult row = evaluate(model, c, p, 4004);
+  CHECK(row.passed == row.tests);
+  p.x_init = 0.05;
+  const EvalResult wide = evaluate(model, c, p, 4004);
+  CHECK(wide.passed < wide.tests * 3 / 4);
 }
 
 TEST_CASE("the LQR policy file round-trips and clamps to f_cart", "[lqr]") {

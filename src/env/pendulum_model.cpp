@@ -49,6 +49,10 @@ TaskParams PendulumModel::default_task(int links) {
       t.max_test_error = 0.25 * links;
       t.w_p = 0.8;
       t.max_episode_steps = 2048;
+      // 4 links: tests from +-0.01, the widest range where the LQR reference passes every test
+      // (1 200 of 1 200; 31 of 70 from +-0.05 whatever the force, docs/robust.md). N >= 5 keeps
+      // +-0.05, where LQR fails too: no row for them is argued yet.
+      if (links == 4) t.x_init = 0.01;
   }
   return t;
 }
