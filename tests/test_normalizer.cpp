@@ -424,7 +424,7 @@ TEST_CASE("run.train_x_init widens the training resets, not the tests", "[config
   CHECK(TrainConfig::from_toml_file(dir + "/wide/config.toml").train_x_init == 0.6);  // recorded in the run
 }
 
-TEST_CASE("presets/paper.toml is the default bit for bit; presets/robust.toml loads", "[config][preset][train]") {
+TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets load and match their sweeps", "[config][preset][train]") {
   const std::string dir = test::fresh_dir("norm", "paper", true);
   for (const int links : {1, 3}) {
     const TrainConfig p = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/paper.toml"}, links);
@@ -442,6 +442,15 @@ TEST_CASE("presets/paper.toml is the default bit for bit; presets/robust.toml lo
     INFO(spec);
     CHECK(TrainConfig::from_toml_string(fixed.str(), spec).to_toml() ==
           TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust.toml"}, links).to_toml());
+  }
+  {  // presets/robust_4link.toml and the 4-link sweep it was measured with (docs/robust.md).
+    const std::string spec = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_4link_2m_gamma0995.toml";
+    std::ostringstream fixed;
+    fixed << *toml::parse_file(spec)["fixed"].as_table();
+    const TrainConfig four = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_4link.toml"});
+    CHECK(four.model.links == 4);
+    CHECK(four.ppo.gamma != robust.ppo.gamma);  // the one PPO value it changes
+    CHECK(TrainConfig::from_toml_string(fixed.str(), spec).to_toml() == four.to_toml());
   }
   // Through the binary (which finds presets/ itself): the same run, config.toml and policy.
   REQUIRE(test::run_cli("train --preset paper --seed 4 --max-steps 2560 --quiet --out " + dir + "/p").code == 0);
