@@ -17,8 +17,9 @@ struct CliResult {
 };
 
 // `merge_stderr = false` leaves redirections to `args` (e.g. "2>&1 >/dev/full").
-inline CliResult run_cli(const std::string& args, bool merge_stderr = true) {
-  const std::string cmd = std::string(NLINKRL_BINARY) + " " + args + (merge_stderr ? " 2>&1" : "");
+// env: assignments put before the command ("NLINKRL_KERNELS=sse2").
+inline CliResult run_cli(const std::string& args, bool merge_stderr = true, const std::string& env = "") {
+  const std::string cmd = (env.empty() ? "" : env + " ") + std::string(NLINKRL_BINARY) + " " + args + (merge_stderr ? " 2>&1" : "");
   CliResult r{-1, ""};
   FILE* p = popen(cmd.c_str(), "r");
   REQUIRE(p != nullptr);

@@ -314,5 +314,14 @@ TEST_CASE("an unknown command is named, with the nearest one; --version says wha
   CHECK(version.code == 0);
   CHECK(version.out.rfind("nlinkrl 0.1.0 (commit ", 0) == 0);
   CHECK(version.out.find(" build, ") != std::string::npos);
-  CHECK(version.out.find(" ISA)") != std::string::npos);
+  CHECK(version.out.find(" ISA, ") != std::string::npos);
+  CHECK(version.out.find(" kernels)") != std::string::npos);
+  // The kernels' width: forced narrow, or refused in one line when it is no width.
+  const auto narrow = nlinkrl::test::run_cli("--version", true, "NLINKRL_KERNELS=sse2");
+  CHECK(narrow.code == 0);
+  CHECK_THAT(narrow.out, Catch::Contains("sse2 kernels)"));
+  const auto bad = nlinkrl::test::run_cli("train --links 1 --max-steps 100", true, "NLINKRL_KERNELS=avx9");
+  CHECK(bad.code == 2);
+  CHECK(lines(bad.out) == 1);
+  CHECK_THAT(bad.out, Catch::Contains("NLINKRL_KERNELS must be sse2, avx2 or auto, got 'avx9'"));
 }

@@ -89,6 +89,36 @@ TEST_CASE("the same training on every BLAS kernel, ATen dispatch and libm varian
   std::filesystem::remove_all(base);
 }
 
+TEST_CASE("the same training with the SSE2 and the AVX2 kernels", "[determinism][train]") {
+  // The two widths of util/fixed_dense compute the same sums lane for lane. Trainings that take
+  // every path: 3 links with the robust preset (8 inputs: the direct path; normalised
+  // observations, evaluations), 2 links discrete with a 3 x 24 ReLU actor (6 inputs: the padded
+  // path; widths that are no multiple of 8).
+  if (!cpu_has("avx2")) {
+    WARN("this CPU has no AVX2: only the SSE2 kernels run here");
+    return;
+  }
+  const std::string base = nlinkrl::test::fresh_dir("determinism", "widths", true);
+  std::ofstream(base + "/relu.toml") << "[ppo]\nactor_layers = 3\nactor_hidden = 24\nactivation = \"relu\"\n";
+  for (const std::string& args : std::vector<std::string>{"--links 3 --seed 4 --preset robust --max-steps 12288",
+                                 "--links 2 --seed 1 --action discrete --max-steps 6144 --config " + base + "/relu.toml"}) {
+    INFO(args);
+    std::string progress[2], policy[2];
+    for (int w = 0; w < 2; ++w) {
+      const std::string dir = base + "/w" + std::to_string(w);
+      REQUIRE(train(w == 0 ? "NLINKRL_KERNELS=sse2" : "NLINKRL_KERNELS=avx2", args, dir) == 0);
+      progress[w] = progress_without_times(dir + "/progress.csv");
+      policy[w] = slurp(dir + "/policy.pt");
+      REQUIRE(progress[w].size() > 200);  // guard: a real run with several rollouts
+      REQUIRE(policy[w].size() > 1000);
+      std::filesystem::remove_all(dir);
+    }
+    CHECK(progress[0] == progress[1]);
+    CHECK(policy[0] == policy[1]);
+  }
+  std::filesystem::remove_all(base);
+}
+
 TEST_CASE("golden rows: the first rollouts of a 1-link and a 2-link training", "[determinism][golden]") {
   const std::string base = nlinkrl::test::fresh_dir("determinism", "golden", true);
   for (const auto& [name, args] : {std::pair<std::string, std::string>{"1link", "--links 1 --seed 0 --max-steps 4096"},

@@ -1,9 +1,11 @@
 // util/fixed_math and util/fixed_dense: accurate against libm and a double-precision reference,
 // and the same bits whichever path computes a dense layer.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <cstdint>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <catch2/catch.hpp>
@@ -87,6 +89,25 @@ TEST_CASE("fixed sin, cos and tanh agree with libm", "[fixed_math]") {
 
 namespace {
 
+// Runs a section at one kernel width and restores the one in use after it.
+class KernelsFor {
+ public:
+  explicit KernelsFor(fixed::Kernels k) : before_(fixed::kernels()) { fixed::use_kernels(k); }
+  ~KernelsFor() { fixed::use_kernels(before_); }
+  KernelsFor(const KernelsFor&) = delete;
+  KernelsFor& operator=(const KernelsFor&) = delete;
+
+ private:
+  fixed::Kernels before_;
+};
+
+// Each width this CPU runs (SSE2 always; AVX2 where the CPU has it, said when it has not).
+fixed::Kernels kernel_width() {
+  const fixed::Kernels k = GENERATE(fixed::Kernels::kSse2, fixed::Kernels::kAvx2);
+  if (!fixed::kernels_available(k)) WARN("this CPU has no " << fixed::kernels_name(k) << ": tested at SSE2 only");
+  return fixed::kernels_available(k) ? k : fixed::Kernels::kSse2;
+}
+
 struct Layer {
   int rows, cols;
   std::vector<float> W, b;
@@ -103,6 +124,8 @@ Layer random_layer(int rows, int cols, std::mt19937_64& rng) {
 }  // namespace
 
 TEST_CASE("a dense layer gives the same bits for a column alone and in any batch", "[fixed_math][dense]") {
+  const KernelsFor width(kernel_width());
+  INFO(fixed::kernels_name(fixed::kernels()) << " kernels");
   std::mt19937_64 rng(3);
   std::normal_distribution<float> n(0.0f, 1.0f);
   // 64 x 64 (hidden), 64 x 6 (first layer of 2 links), 1 x 64 and 2 x 64 (outputs), 13 x 13 (tails).
@@ -162,6 +185,8 @@ bool same_bits(const std::vector<float>& a, const std::vector<float>& b) {
 }  // namespace
 
 TEST_CASE("the dense kernels give the bits of their stated summation order", "[fixed_math][dense]") {
+  const KernelsFor width(kernel_width());
+  INFO(fixed::kernels_name(fixed::kernels()) << " kernels");
   // Shapes around every tile and vector width (1..9 rows or columns, 8k +- 1, the networks'
   // 64 x 64, 64 x 4..10 and 1 x 64), batches of 1 (a rollout step), odd sizes and 64.
   std::mt19937_64 rng(5);
@@ -192,6 +217,36 @@ TEST_CASE("the dense kernels give the bits of their stated summation order", "[f
         ++shapes;
       }
   CHECK(shapes == 9 * 10 * 6);
+}
+
+TEST_CASE("the layers' tanh gives the scalar fixed::tanh's bits at every width", "[fixed_math][dense]") {
+  const KernelsFor width(kernel_width());
+  INFO(fixed::kernels_name(fixed::kernels()) << " kernels");
+  std::mt19937_64 rng(6);
+  std::uniform_real_distribution<float> u(-9.0f, 9.0f);
+  // Random values, the clamp and the tiny-x branch's edges, signed zeros, infinities, NaN;
+  // 1003 elements, so the vector loop's tail runs too.
+  std::vector<float> v(1003);
+  for (float& e : v) e = u(rng) * (u(rng) > 0 ? 1.0f : 1e-4f);
+  const float specials[] = {0.0f, -0.0f, 0.0004f, -0.0004f, 0.00039999f, 7.90531110763549805f, -7.9053111f,
+                            INFINITY, -INFINITY, NAN, 1e-38f, 1e-45f};
+  std::copy(std::begin(specials), std::end(specials), v.begin() + 500);
+  std::vector<float> expected(v.size());
+  for (size_t i = 0; i < v.size(); ++i) expected[i] = fixed::tanh(v[i]);
+  fixed::tanh_in_place(v.data(), v.size());
+  int same = 0;
+  for (size_t i = 0; i < v.size(); ++i) same += std::memcmp(&v[i], &expected[i], sizeof(float)) == 0;
+  CHECK(same == static_cast<int>(v.size()));
+  CHECK(v[0] != expected[1]);  // guard: the values differ from one another
+}
+
+TEST_CASE("the kernel widths: NLINKRL_KERNELS and use_kernels", "[fixed_math][dense]") {
+  CHECK(fixed::kernels_available(fixed::Kernels::kSse2));
+  CHECK(std::string(fixed::kernels_name(fixed::Kernels::kAvx2)) == "avx2");
+  const KernelsFor width(fixed::Kernels::kSse2);
+  CHECK(fixed::kernels() == fixed::Kernels::kSse2);
+  if (!fixed::kernels_available(fixed::Kernels::kAvx2))
+    CHECK_THROWS_WITH(fixed::use_kernels(fixed::Kernels::kAvx2), Catch::Contains("no avx2"));
 }
 
 TEST_CASE("the backward kernels match a double-precision reference", "[fixed_math][dense]") {

@@ -10,6 +10,7 @@
 
 #include "commands.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/fixed_dense.hpp"
 
 namespace nlinkrl::cli {
 namespace {
@@ -61,6 +62,7 @@ class JsonLinesReporter : public benchmark::BenchmarkReporter {
     for (const auto& [key, values] : acc.counters) j[key] = median(values);
     j["s_per_iteration"] = median(acc.time_s);
     j["repetitions"] = acc.time_s.size();
+    j["kernels"] = fixed::kernels_name(fixed::kernels());  // the dense layers' width (util/fixed_dense)
     if (json_) {
       fmt::print("{}\n", j.dump());
     } else {
@@ -98,6 +100,8 @@ int run_bench(const std::string& part, const BenchOptions& o) {
   int argc = static_cast<int>(argv.size());
   benchmark::Initialize(&argc, argv.data());
   JsonLinesReporter reporter(o.json);
+  if (!o.json)
+    fmt::print("dense layers: {} kernels (NLINKRL_KERNELS=sse2 or avx2 chooses)\n", fixed::kernels_name(fixed::kernels()));
   const size_t ran = benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
   if (ran == 0) throw UserError(fmt::format("no benchmark matches --filter '{}'", o.filter));

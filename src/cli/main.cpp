@@ -14,6 +14,7 @@
 #include "nlinkrl/build_info.hpp"
 #include "commands.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/fixed_dense.hpp"
 
 namespace nlinkrl {
 const char* git_commit();  // generated at build time (cmake/version.cmake)
@@ -111,9 +112,16 @@ int main(int argc, char** argv) {
   cli::add_sweep(app, run);
   cli::add_simulate(app, run);
   cli::add_bench(app, run);
+  // The kernels' width is chosen once, here, so that a bad NLINKRL_KERNELS fails before any work.
+  fixed::Kernels kernels;
+  try {
+    kernels = fixed::kernels();
+  } catch (const UserError& e) {
+    return fail(fmt::format("error: {}", e.what()));
+  }
   app.set_version_flag("--version",
-                       fmt::format("nlinkrl {} (commit {}, {} build, {} ISA)", NLINKRL_VERSION, git_commit(),
-                                   NLINKRL_BUILD_TYPE, NLINKRL_ISA_NAME));
+                       fmt::format("nlinkrl {} (commit {}, {} build, {} ISA, {} kernels)", NLINKRL_VERSION, git_commit(),
+                                   NLINKRL_BUILD_TYPE, NLINKRL_ISA_NAME, fixed::kernels_name(kernels)));
   make_integer_options_strict(app);
   // A first word that is no command: name it and suggest the nearest (CLI11 would only say
   // that a subcommand is required).

@@ -1,120 +1,178 @@
 #include "nlinkrl/util/fixed_dense.hpp"
 
+#include <atomic>
+#include <cstdlib>
 #include <cstring>
+#include <string>
 #include <vector>
 
+#include <fmt/format.h>
+
+#include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/fixed_math.hpp"
+
+// The AVX2 entry points need GCC's or Clang's target attribute and an x86-64 CPU check.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define NLINKRL_HAVE_AVX2_KERNELS 1
+#else
+#define NLINKRL_HAVE_AVX2_KERNELS 0
+#endif
 
 namespace nlinkrl::fixed {
 namespace {
 
-// Four floats in one SSE register (GCC and Clang vector extension). Lane-wise + and * round
-// each lane as the scalar operation does (no contraction: -ffp-contract=off), so a kernel
-// vectorised over independent sums gives the bits of the scalar loop it replaces.
+// Four floats in one SSE register, eight in one AVX register (GCC and Clang vector
+// extensions). Lane-wise + and * round each lane as the scalar operation does (no
+// contraction: -ffp-contract=off), so a kernel vectorised over independent sums gives the bits
+// of the scalar loop it replaces, at either width.
 typedef float v4 __attribute__((vector_size(16)));
+typedef float v8 __attribute__((vector_size(32)));
+template <class V>
+constexpr int kLanes = static_cast<int>(sizeof(V) / sizeof(float));
 
-inline v4 load4(const float* p) {
-  v4 v;
+// Every kernel below is a template over the vector type, inlined into its entry point, so the
+// SSE2 entry points and the AVX2 ones (compiled with target("avx2"), chosen at run time) are
+// the same source at two widths. always_inline: a kernel left out of line would be compiled
+// for the baseline whichever entry point called it.
+#define NLINKRL_KERNEL [[gnu::always_inline]] inline
+// GCC warns that a v8 argument or result would be passed differently with and without AVX; no
+// kernel is ever called as a function (all are inlined), so no such call exists.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+template <class V>
+NLINKRL_KERNEL V load(const float* p) {
+  V v;
   std::memcpy(&v, p, sizeof v);
   return v;
 }
-inline void store4(float* p, v4 v) { std::memcpy(p, &v, sizeof v); }
-inline v4 splat(float s) { return v4{s, s, s, s}; }
+template <class V>
+NLINKRL_KERNEL void store(float* p, V v) {
+  std::memcpy(p, &v, sizeof v);
+}
+template <class V>
+NLINKRL_KERNEL V splat(float s) {
+  V v;
+  for (int l = 0; l < kLanes<V>; ++l) v[l] = s;
+  return v;
+}
 
-// The eight partial sums p_0..p_7 as two registers (lo: p_0..p_3, hi: p_4..p_7), combined in
-// the documented order ((p0 + p1) + (p2 + p3)) + ((p4 + p5) + (p6 + p7)).
-inline float combine(v4 lo, v4 hi) {
-  return ((lo[0] + lo[1]) + (lo[2] + lo[3])) + ((hi[0] + hi[1]) + (hi[2] + hi[3]));
+// The eight partial sums p_0..p_7 of one output as 8 / L registers of L lanes (SSE: p_0..p_3,
+// p_4..p_7), combined in the documented order ((p0 + p1) + (p2 + p3)) + ((p4 + p5) + (p6 + p7)).
+template <class V>
+NLINKRL_KERNEL float combine(const V* acc) {
+  float p[8];
+  std::memcpy(p, acc, sizeof p);
+  return ((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7]));
+}
+
+// Pairwise sums of neighbouring lanes, per 128-bit half (SSE3's and AVX's hadd):
+// 4 lanes: [a0+a1, a2+a3, b0+b1, b2+b3]; 8 lanes: [a0+a1, a2+a3, b0+b1, b2+b3 | a4+a5, a6+a7, b4+b5, b6+b7].
+NLINKRL_KERNEL v4 hadd(v4 a, v4 b) {
+  return __builtin_shufflevector(a, b, 0, 2, 4, 6) + __builtin_shufflevector(a, b, 1, 3, 5, 7);
+}
+NLINKRL_KERNEL v8 hadd(v8 a, v8 b) {
+  return __builtin_shufflevector(a, b, 0, 2, 8, 10, 4, 6, 12, 14) + __builtin_shufflevector(a, b, 1, 3, 9, 11, 5, 7, 13, 15);
 }
 
 // affine for the R x C outputs of rows i0.., columns j0.. (cols a multiple of 8): each as its
-// eight partial sums in two registers, the R rows of W and the C columns of x loaded once per block of 8 k and used
-// R x C times (independent sums, so the adds pipeline instead of waiting on one another).
-template <int R, int C>
-[[gnu::always_inline]] inline void affine_tile(const float* W, const float* b, int rows, int cols, const float* x, int i0, int j0,
-                        float* y) {
-  v4 lo[R][C] = {}, hi[R][C] = {};
+// eight partial sums in registers, the R rows of W and the C columns of x loaded once per
+// block of 8 k and used R x C times (independent sums, so the adds pipeline instead of
+// waiting on one another).
+template <class V, int R, int C>
+NLINKRL_KERNEL void affine_tile(const float* W, const float* b, int rows, int cols, const float* x, int i0, int j0,
+                                float* y) {
+  constexpr int L = kLanes<V>, P = 8 / L;  // P registers hold one output's eight partial sums
+  V acc[R][C][P] = {};
   for (int k = 0; k < cols; k += 8) {
-    v4 xl[C], xh[C];
-    for (int c = 0; c < C; ++c) {
-      const float* xc = x + static_cast<std::size_t>(j0 + c) * cols + k;
-      xl[c] = load4(xc);
-      xh[c] = load4(xc + 4);
-    }
+    V xv[C][P];
+    for (int c = 0; c < C; ++c)
+      for (int p = 0; p < P; ++p) xv[c][p] = load<V>(x + static_cast<std::size_t>(j0 + c) * cols + k + L * p);
     for (int r = 0; r < R; ++r) {
       const float* w = W + static_cast<std::size_t>(i0 + r) * cols + k;
-      const v4 wl = load4(w), wh = load4(w + 4);
-      for (int c = 0; c < C; ++c) {
-        lo[r][c] += wl * xl[c];
-        hi[r][c] += wh * xh[c];
-      }
+      V wv[P];
+      for (int p = 0; p < P; ++p) wv[p] = load<V>(w + L * p);
+      for (int c = 0; c < C; ++c)
+        for (int p = 0; p < P; ++p) acc[r][c][p] += wv[p] * xv[c][p];
     }
   }
-  if constexpr (R * C == 4) {
-    // Four outputs combined at once: lane o of lane(v, l) is partial sum l of output o, so
-    // the lane-wise sums are combine()'s, output by output.
-    v4 l[4], h[4];
-    float bias[4], out[4];
+  if constexpr (R * C == L) {
+    // L outputs combined at once: pairwise sums of lanes (hadd), so that lane o of the result
+    // is combine() of output o, with its additions in combine()'s order.
+    V a[P][L];  // a[p][o]: register p of output o
+    float bias[L], out[L];
     for (int c = 0, o = 0; c < C; ++c)
       for (int r = 0; r < R; ++r, ++o) {
-        l[o] = lo[r][c];
-        h[o] = hi[r][c];
+        for (int p = 0; p < P; ++p) a[p][o] = acc[r][c][p];
         bias[o] = b[i0 + r];
       }
-    const auto lane = [](const v4* v, int k) { return v4{v[0][k], v[1][k], v[2][k], v[3][k]}; };
-    const v4 sum_lo = (lane(l, 0) + lane(l, 1)) + (lane(l, 2) + lane(l, 3));
-    const v4 sum_hi = (lane(h, 0) + lane(h, 1)) + (lane(h, 2) + lane(h, 3));
-    store4(out, load4(bias) + (sum_lo + sum_hi));
+    V sum;
+    if constexpr (L == 4) {
+      // lane o: ((p0 + p1) + (p2 + p3)) from register 0, ((p4 + p5) + (p6 + p7)) from register 1.
+      sum = hadd(hadd(a[0][0], a[0][1]), hadd(a[0][2], a[0][3])) + hadd(hadd(a[1][0], a[1][1]), hadd(a[1][2], a[1][3]));
+    } else {
+      // Per 128-bit half, as AVX's hadd: q0 = [p0123 of outputs 0..3 | p4567 of outputs 0..3].
+      const V q0 = hadd(hadd(a[0][0], a[0][1]), hadd(a[0][2], a[0][3]));
+      const V q1 = hadd(hadd(a[0][4], a[0][5]), hadd(a[0][6], a[0][7]));
+      sum = __builtin_shufflevector(q0, q1, 0, 1, 2, 3, 8, 9, 10, 11) +
+            __builtin_shufflevector(q0, q1, 4, 5, 6, 7, 12, 13, 14, 15);
+    }
+    store(out, load<V>(bias) + sum);
     for (int c = 0, o = 0; c < C; ++c)
       for (int r = 0; r < R; ++r, ++o) y[static_cast<std::size_t>(j0 + c) * rows + i0 + r] = out[o];
   } else {
     for (int c = 0; c < C; ++c)
       for (int r = 0; r < R; ++r)
-        y[static_cast<std::size_t>(j0 + c) * rows + i0 + r] = b[i0 + r] + combine(lo[r][c], hi[r][c]);
+        y[static_cast<std::size_t>(j0 + c) * rows + i0 + r] = b[i0 + r] + combine(acc[r][c]);
   }
 }
 
-template <int R, int C>
-void affine_tiles(const float* W, const float* b, int rows, int cols, const float* x, int n, float* y) {
+template <class V, int R, int C>
+NLINKRL_KERNEL void affine_tiles(const float* W, const float* b, int rows, int cols, const float* x, int n, float* y) {
   int j = 0;
   for (; j + C <= n; j += C) {
     int i = 0;
-    for (; i + R <= rows; i += R) affine_tile<R, C>(W, b, rows, cols, x, i, j, y);
-    for (; i < rows; ++i) affine_tile<1, C>(W, b, rows, cols, x, i, j, y);
+    for (; i + R <= rows; i += R) affine_tile<V, R, C>(W, b, rows, cols, x, i, j, y);
+    for (; i < rows; ++i) affine_tile<V, 1, C>(W, b, rows, cols, x, i, j, y);
   }
   for (; j < n; ++j) {
     int i = 0;
-    for (; i + R <= rows; i += R) affine_tile<R, 1>(W, b, rows, cols, x, i, j, y);
-    for (; i < rows; ++i) affine_tile<1, 1>(W, b, rows, cols, x, i, j, y);
+    for (; i + R <= rows; i += R) affine_tile<V, R, 1>(W, b, rows, cols, x, i, j, y);
+    for (; i < rows; ++i) affine_tile<V, 1, 1>(W, b, rows, cols, x, i, j, y);
   }
 }
 
-// dW(i, k..k+4Wv-1) += sum_j d(i, j) x(k.., j) for rows i0..i0+R-1: the R x 4Wv elements held in
-// registers through the whole sum over j (ascending), each x segment loaded once per j.
-template <int R, int Wv>
-[[gnu::always_inline]] inline void add_outer_tile(const float* d, int rows, const float* x, int cols, int n, float* dW, int i0, int k) {
-  v4 acc[R][Wv];
+// dW(i, k..k+L Wv-1) += sum_j d(i, j) x(k.., j) for rows i0..i0+R-1: the R x L Wv elements held
+// in registers through the whole sum over j (ascending), each x segment loaded once per j.
+template <class V, int R, int Wv>
+NLINKRL_KERNEL void add_outer_tile(const float* d, int rows, const float* x, int cols, int n, float* dW, int i0, int k) {
+  constexpr int L = kLanes<V>;
+  V acc[R][Wv];
   for (int r = 0; r < R; ++r)
-    for (int v = 0; v < Wv; ++v) acc[r][v] = load4(dW + static_cast<std::size_t>(i0 + r) * cols + k + 4 * v);
+    for (int v = 0; v < Wv; ++v) acc[r][v] = load<V>(dW + static_cast<std::size_t>(i0 + r) * cols + k + L * v);
   for (int j = 0; j < n; ++j) {
     const float* xj = x + static_cast<std::size_t>(j) * cols + k;
     const float* dj = d + static_cast<std::size_t>(j) * rows + i0;
-    v4 xv[Wv];
-    for (int v = 0; v < Wv; ++v) xv[v] = load4(xj + 4 * v);
+    V xv[Wv];
+    for (int v = 0; v < Wv; ++v) xv[v] = load<V>(xj + L * v);
     for (int r = 0; r < R; ++r) {
-      const v4 s = splat(dj[r]);
+      const V s = splat<V>(dj[r]);
       for (int v = 0; v < Wv; ++v) acc[r][v] += s * xv[v];
     }
   }
   for (int r = 0; r < R; ++r)
-    for (int v = 0; v < Wv; ++v) store4(dW + static_cast<std::size_t>(i0 + r) * cols + k + 4 * v, acc[r][v]);
+    for (int v = 0; v < Wv; ++v) store(dW + static_cast<std::size_t>(i0 + r) * cols + k + L * v, acc[r][v]);
 }
 
-template <int R>
-void add_outer_rows(const float* d, int rows, const float* x, int cols, int n, float* dW, int i0) {
+// Columns k in blocks of two registers (8 or 16: eight sums in flight, enough to hide the
+// adds' latency), then 8, 4, and one at a time.
+template <class V, int R>
+NLINKRL_KERNEL void add_outer_rows(const float* d, int rows, const float* x, int cols, int n, float* dW, int i0) {
+  constexpr int L = kLanes<V>;
   int k = 0;
-  for (; k + 8 <= cols; k += 8) add_outer_tile<R, 2>(d, rows, x, cols, n, dW, i0, k);
-  for (; k + 4 <= cols; k += 4) add_outer_tile<R, 1>(d, rows, x, cols, n, dW, i0, k);
+  for (; k + 2 * L <= cols; k += 2 * L) add_outer_tile<V, R, 2>(d, rows, x, cols, n, dW, i0, k);
+  if constexpr (L == 8)
+    for (; k + 8 <= cols; k += 8) add_outer_tile<V, R, 1>(d, rows, x, cols, n, dW, i0, k);
+  for (; k + 4 <= cols; k += 4) add_outer_tile<v4, R, 1>(d, rows, x, cols, n, dW, i0, k);
   for (; k < cols; ++k)
     for (int r = 0; r < R; ++r) {
       float s = dW[static_cast<std::size_t>(i0 + r) * cols + k];
@@ -123,29 +181,33 @@ void add_outer_rows(const float* d, int rows, const float* x, int cols, int n, f
     }
 }
 
-// out(k..k+4Wv-1, j) = sum_i W(i, k..) d(i, j) for columns j0..j0+C-1, ascending i from +0:
-// the C x 4Wv sums in registers, each segment of W's row loaded once per i.
-template <int C, int Wv>
-[[gnu::always_inline]] inline void transposed_tile(const float* W, int rows, int cols, const float* d, float* out, int j0, int k) {
-  v4 acc[C][Wv] = {};
+// out(k..k+L Wv-1, j) = sum_i W(i, k..) d(i, j) for columns j0..j0+C-1, ascending i from +0:
+// the C x L Wv sums in registers, each segment of W's row loaded once per i.
+template <class V, int C, int Wv>
+NLINKRL_KERNEL void transposed_tile(const float* W, int rows, int cols, const float* d, float* out, int j0, int k) {
+  constexpr int L = kLanes<V>;
+  V acc[C][Wv] = {};
   for (int i = 0; i < rows; ++i) {
     const float* w = W + static_cast<std::size_t>(i) * cols + k;
-    v4 wv[Wv];
-    for (int v = 0; v < Wv; ++v) wv[v] = load4(w + 4 * v);
+    V wv[Wv];
+    for (int v = 0; v < Wv; ++v) wv[v] = load<V>(w + L * v);
     for (int c = 0; c < C; ++c) {
-      const v4 s = splat(d[static_cast<std::size_t>(j0 + c) * rows + i]);
+      const V s = splat<V>(d[static_cast<std::size_t>(j0 + c) * rows + i]);
       for (int v = 0; v < Wv; ++v) acc[c][v] += wv[v] * s;
     }
   }
   for (int c = 0; c < C; ++c)
-    for (int v = 0; v < Wv; ++v) store4(out + static_cast<std::size_t>(j0 + c) * cols + k + 4 * v, acc[c][v]);
+    for (int v = 0; v < Wv; ++v) store(out + static_cast<std::size_t>(j0 + c) * cols + k + L * v, acc[c][v]);
 }
 
-template <int C>
-void transposed_columns(const float* W, int rows, int cols, const float* d, float* out, int j0) {
+template <class V, int C>
+NLINKRL_KERNEL void transposed_columns(const float* W, int rows, int cols, const float* d, float* out, int j0) {
+  constexpr int L = kLanes<V>;
   int k = 0;
-  for (; k + 8 <= cols; k += 8) transposed_tile<C, 2>(W, rows, cols, d, out, j0, k);
-  for (; k + 4 <= cols; k += 4) transposed_tile<C, 1>(W, rows, cols, d, out, j0, k);
+  for (; k + 2 * L <= cols; k += 2 * L) transposed_tile<V, C, 2>(W, rows, cols, d, out, j0, k);
+  if constexpr (L == 8)
+    for (; k + 8 <= cols; k += 8) transposed_tile<V, C, 1>(W, rows, cols, d, out, j0, k);
+  for (; k + 4 <= cols; k += 4) transposed_tile<v4, C, 1>(W, rows, cols, d, out, j0, k);
   for (; k < cols; ++k)
     for (int c = 0; c < C; ++c) {
       float s = 0.0f;
@@ -161,20 +223,130 @@ void affine_scalar(const float* W, const float* b, int rows, int cols, const flo
     const float* w = W + static_cast<std::size_t>(i) * cols;
     float p[8] = {};
     for (int k = 0; k < cols; ++k) p[k % 8] += w[k] * x[k];
-    y[i] = b[i] + combine(load4(p), load4(p + 4));
+    y[i] = b[i] + (((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7])));
   }
 }
 
+// The entry points at one width. One column (a rollout step): four rows at a time (SSE) or
+// eight (AVX); a batch: 2 x 2 outputs at a time (SSE) or 4 x 2 (AVX).
+template <class V>
+NLINKRL_KERNEL void affine_multiple_of_8(const float* W, const float* b, int rows, int cols, const float* x, int n,
+                                         float* y) {
+  if constexpr (kLanes<V> == 4) {
+    if (n == 1) affine_tiles<V, 4, 1>(W, b, rows, cols, x, n, y);
+    else affine_tiles<V, 2, 2>(W, b, rows, cols, x, n, y);
+  } else {
+    if (n == 1) affine_tiles<V, 8, 1>(W, b, rows, cols, x, n, y);
+    else affine_tiles<V, 4, 2>(W, b, rows, cols, x, n, y);
+  }
+}
+
+template <class V>
+NLINKRL_KERNEL void add_outer_at(const float* d, int rows, const float* x, int cols, int n, float* dW) {
+  int i = 0;
+  for (; i + 4 <= rows; i += 4) add_outer_rows<V, 4>(d, rows, x, cols, n, dW, i);
+  for (; i < rows; ++i) add_outer_rows<V, 1>(d, rows, x, cols, n, dW, i);
+}
+
+template <class V>
+NLINKRL_KERNEL void transposed_product_at(const float* W, int rows, int cols, const float* d, int n, float* out) {
+  int j = 0;
+  for (; j + 4 <= n; j += 4) transposed_columns<V, 4>(W, rows, cols, d, out, j);
+  for (; j < n; ++j) transposed_columns<V, 1>(W, rows, cols, d, out, j);
+}
+
+NLINKRL_KERNEL void tanh_at(float* v, std::size_t size) {
+  for (std::size_t i = 0; i < size; ++i) v[i] = fixed::tanh(v[i]);
+}
+
+void affine_sse2(const float* W, const float* b, int rows, int cols, const float* x, int n, float* y) {
+  affine_multiple_of_8<v4>(W, b, rows, cols, x, n, y);
+}
+void add_outer_sse2(const float* d, int rows, const float* x, int cols, int n, float* dW) {
+  add_outer_at<v4>(d, rows, x, cols, n, dW);
+}
+void transposed_product_sse2(const float* W, int rows, int cols, const float* d, int n, float* out) {
+  transposed_product_at<v4>(W, rows, cols, d, n, out);
+}
+void tanh_sse2(float* v, std::size_t size) { tanh_at(v, size); }
+
+#if NLINKRL_HAVE_AVX2_KERNELS
+// The same templates at 8 lanes. target("avx2") without "fma": no fused multiply-add can
+// appear, whatever the compiler's contraction setting.
+[[gnu::target("avx2")]] void affine_avx2(const float* W, const float* b, int rows, int cols, const float* x, int n,
+                                         float* y) {
+  affine_multiple_of_8<v8>(W, b, rows, cols, x, n, y);
+}
+[[gnu::target("avx2")]] void add_outer_avx2(const float* d, int rows, const float* x, int cols, int n, float* dW) {
+  add_outer_at<v8>(d, rows, x, cols, n, dW);
+}
+[[gnu::target("avx2")]] void transposed_product_avx2(const float* W, int rows, int cols, const float* d, int n,
+                                                     float* out) {
+  transposed_product_at<v8>(W, rows, cols, d, n, out);
+}
+[[gnu::target("avx2")]] void tanh_avx2(float* v, std::size_t size) { tanh_at(v, size); }
+#endif
+
+int resolve_kernels() {
+  const char* env = std::getenv("NLINKRL_KERNELS");
+  const std::string want = env ? env : "";
+  if (want.empty() || want == "auto") return static_cast<int>(kernels_available(Kernels::kAvx2) ? Kernels::kAvx2 : Kernels::kSse2);
+  for (Kernels k : {Kernels::kSse2, Kernels::kAvx2})
+    if (want == kernels_name(k)) {
+      if (!kernels_available(k)) throw UserError(fmt::format("NLINKRL_KERNELS={}: this CPU has no {}", want, want));
+      return static_cast<int>(k);
+    }
+  throw UserError(fmt::format("NLINKRL_KERNELS must be sse2, avx2 or auto, got '{}'", want));
+}
+
+std::atomic<int> g_kernels{-1};  // -1: not chosen yet
+
 }  // namespace
 
-void affine(const float* W, const float* b, int rows, int cols, const float* x, int n, float* y) {
-  // One column (a rollout step): four rows at a time; a batch: 2 x 2 outputs at a time.
-  // Every path computes the documented sums (tests/test_fixed_math.cpp); only the speed differs.
-  if (cols % 8 == 0) {
-    if (n == 1) affine_tiles<4, 1>(W, b, rows, cols, x, n, y);
-    else affine_tiles<2, 2>(W, b, rows, cols, x, n, y);
-    return;
+const char* kernels_name(Kernels k) { return k == Kernels::kAvx2 ? "avx2" : "sse2"; }
+
+bool kernels_available(Kernels k) {
+  if (k == Kernels::kSse2) return true;
+#if NLINKRL_HAVE_AVX2_KERNELS
+  return __builtin_cpu_supports("avx2");
+#else
+  return false;
+#endif
+}
+
+Kernels kernels() {
+  int k = g_kernels.load(std::memory_order_relaxed);
+  if (k < 0) {
+    k = resolve_kernels();
+    g_kernels.store(k, std::memory_order_relaxed);
   }
+  return static_cast<Kernels>(k);
+}
+
+void use_kernels(Kernels k) {
+  if (!kernels_available(k)) throw UserError(fmt::format("this CPU has no {} kernels", kernels_name(k)));
+  g_kernels.store(static_cast<int>(k), std::memory_order_relaxed);
+}
+
+namespace {
+bool avx2() {
+#if NLINKRL_HAVE_AVX2_KERNELS
+  return kernels() == Kernels::kAvx2;
+#else
+  return false;
+#endif
+}
+}  // namespace
+
+#if NLINKRL_HAVE_AVX2_KERNELS
+#define NLINKRL_DISPATCH(name, ...) (avx2() ? name##_avx2(__VA_ARGS__) : name##_sse2(__VA_ARGS__))
+#else
+#define NLINKRL_DISPATCH(name, ...) name##_sse2(__VA_ARGS__)
+#endif
+
+void affine(const float* W, const float* b, int rows, int cols, const float* x, int n, float* y) {
+  // Every path computes the documented sums (tests/test_fixed_math.cpp); only the speed differs.
+  if (cols % 8 == 0) return NLINKRL_DISPATCH(affine, W, b, rows, cols, x, n, y);
   if (n == 1) return affine_scalar(W, b, rows, cols, x, y);
   // Other widths: W and x zero-padded to a multiple of 8 first. A padded term adds 0 * 0 = +0
   // to its partial sum, which leaves it as it is (a sum that starts at +0 is never -0).
@@ -188,17 +360,13 @@ void affine(const float* W, const float* b, int rows, int cols, const float* x, 
   for (int j = 0; j < n; ++j)
     std::memcpy(x_pad.data() + static_cast<std::size_t>(j) * padded, x + static_cast<std::size_t>(j) * cols,
                 sizeof(float) * cols);
-  affine_tiles<2, 2>(w_pad.data(), b, rows, padded, x_pad.data(), n, y);
+  NLINKRL_DISPATCH(affine, w_pad.data(), b, rows, padded, x_pad.data(), n, y);
 }
 
-void tanh_in_place(float* v, std::size_t size) {
-  for (std::size_t i = 0; i < size; ++i) v[i] = fixed::tanh(v[i]);
-}
+void tanh_in_place(float* v, std::size_t size) { NLINKRL_DISPATCH(tanh, v, size); }
 
 void add_outer(const float* d, int rows, const float* x, int cols, int n, float* dW) {
-  int i = 0;
-  for (; i + 4 <= rows; i += 4) add_outer_rows<4>(d, rows, x, cols, n, dW, i);
-  for (; i < rows; ++i) add_outer_rows<1>(d, rows, x, cols, n, dW, i);
+  NLINKRL_DISPATCH(add_outer, d, rows, x, cols, n, dW);
 }
 
 void add_row_sums(const float* d, int rows, int n, float* db) {
@@ -209,9 +377,7 @@ void add_row_sums(const float* d, int rows, int n, float* db) {
 }
 
 void transposed_product(const float* W, int rows, int cols, const float* d, int n, float* out) {
-  int j = 0;
-  for (; j + 4 <= n; j += 4) transposed_columns<4>(W, rows, cols, d, out, j);
-  for (; j < n; ++j) transposed_columns<1>(W, rows, cols, d, out, j);
+  NLINKRL_DISPATCH(transposed_product, W, rows, cols, d, n, out);
 }
 
 double sum(const float* v, std::size_t size) {

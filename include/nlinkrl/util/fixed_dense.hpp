@@ -4,11 +4,23 @@
 // the log-probability recorded while sampling is the one the update recomputes).
 // Matrices: W row-major rows x cols (LibTorch's [out, in] layout); batches column-major, one
 // column per sample (x: cols x n, y: rows x n).
+//
+// Each kernel exists at two widths: SSE2 (four lanes, every x86-64 CPU) and AVX2 (eight lanes,
+// chosen at run time where the CPU has it). Both compute the sums stated below lane for lane,
+// with no fused multiply-add, so they give the same bits; only the speed differs.
 #pragma once
 
 #include <cstddef>
 
 namespace nlinkrl::fixed {
+
+enum class Kernels { kSse2, kAvx2 };
+const char* kernels_name(Kernels k);  // "sse2", "avx2"
+bool kernels_available(Kernels k);    // does this CPU run them
+// The width in use: NLINKRL_KERNELS (sse2, avx2 or auto) if set, else the widest this CPU has.
+// A bad or unavailable NLINKRL_KERNELS is a UserError at the first call.
+Kernels kernels();
+void use_kernels(Kernels k);  // UserError if this CPU lacks them (tests compare the widths)
 
 // y(i, j) = b(i) + t(i, j), where t sums W(i, k) x(k, j) in eight partial sums
 // p_l = sum over k = l mod 8, in ascending k, then ((p0 + p1) + (p2 + p3)) + ((p4 + p5) + (p6 + p7)).
