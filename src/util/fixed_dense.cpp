@@ -49,11 +49,13 @@ template <class V>
 NLINKRL_KERNEL void store(float* p, V v) {
   std::memcpy(p, &v, sizeof v);
 }
+// Lane 0 copied to every lane: GCC compiles a braced list of the same scalar, or a loop over
+// lanes, lane by lane into inserts; a shuffle becomes one broadcast.
 template <class V>
 NLINKRL_KERNEL V splat(float s) {
-  V v;
-  for (int l = 0; l < kLanes<V>; ++l) v[l] = s;
-  return v;
+  const V v = {s};
+  if constexpr (kLanes<V> == 4) return __builtin_shufflevector(v, v, 0, 0, 0, 0);
+  else return __builtin_shufflevector(v, v, 0, 0, 0, 0, 0, 0, 0, 0);
 }
 
 // The eight partial sums p_0..p_7 of one output as 8 / L registers of L lanes (SSE: p_0..p_3,
