@@ -339,8 +339,11 @@ def check_settings(study, journal, settings):
     """A study's scores compare only under one set of seeds, links, budget and fixed values:
     the first process records them, later ones must give the same."""
     have = study.user_attrs
-    if "links" not in have:
-        for k in STUDY_KEYS:
+    # Every key still missing, not only when all are: a process started at the same time may be
+    # half-way through writing them (seen in the Slurm test: links written, fixed not yet).
+    missing = [k for k in STUDY_KEYS if k not in have]
+    if missing:
+        for k in missing:
             study.set_user_attr(k, settings[k])
         have = study.user_attrs  # re-read: a process started at the same time may have won
     for k in STUDY_KEYS:

@@ -186,6 +186,19 @@ def main():
         one_line_error(tune("run", out, "--links", 1, "--seeds", "0-2", "--max-steps", 5120, "--space", space,
                             "--nlinkrl", nl, "--trials", 1), "other seeds on the same study", "seeds 0-1")
 
+        # A study whose settings are half written (a process that started at the same time is
+        # still writing them; seen once in the Slurm test): the missing ones are written, the
+        # run goes on, and the settings it wrote are its own.
+        half = tmp / "half"
+        half.mkdir()
+        storage = optuna.storages.JournalStorage(optuna.storages.JournalFileStorage(str(half / "journal.log")))
+        optuna.create_study(study_name="tune", storage=storage, direction="maximize").set_user_attr("links", 1)
+        r = tune("run", half, *base, "--trials", 0)
+        attrs = optuna.load_study(study_name="tune", storage=optuna.storages.JournalStorage(
+            optuna.storages.JournalFileStorage(str(half / "journal.log")))).user_attrs
+        check(r.returncode == 0 and attrs.get("seeds") == [0, 1] and attrs.get("max_steps") == 5120 and "fixed" in attrs,
+              f"a half-recorded study gets the missing settings and the run goes on (rc {r.returncode}) {r.stderr.strip()}")
+
         # Re-running continues the study.
         r = tune("run", out, *base, "--trials", 1)
         check(r.returncode == 0 and "holds 5 (5 complete)" in r.stdout, f"a re-run adds 1 trial: {r.stdout.strip()[-80:]} {r.stderr.strip()}")
