@@ -452,6 +452,29 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
     CHECK(four.ppo.gamma != robust.ppo.gamma);  // the one PPO value it changes
     CHECK(TrainConfig::from_toml_string(fixed.str(), spec).to_toml() == four.to_toml());
   }
+  {  // presets/robust_2link.toml: the study's trial 23 (the seeds-1000 sweep) with the seeds-2000
+     // sweep's 10 confirmation sets (its axis runs 5 and 10).
+    const TrainConfig two = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_2link.toml"});
+    CHECK(two.model.links == 2);
+    CHECK(two.ppo.n_steps == 1024);  // guard: not robust.toml's 2 048
+    CHECK(two.eval.confirm_sets == 10);
+    const std::string trial = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_2link_heldout.toml";
+    std::ostringstream fixed;
+    fixed << *toml::parse_file(trial)["fixed"].as_table();
+    TrainConfig measured = TrainConfig::from_toml_string(fixed.str(), trial);
+    CHECK(measured.eval.confirm_sets == 5);
+    measured.eval.confirm_sets = 10;
+    CHECK(measured.to_toml() == two.to_toml());
+    const std::string second = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_2link_seeds2000.toml";
+    std::ostringstream fixed2;
+    const toml::table spec2 = toml::parse_file(second);
+    fixed2 << *spec2["fixed"].as_table();
+    TrainConfig measured2 = TrainConfig::from_toml_string(fixed2.str(), second);
+    CHECK(spec2["axis"][0]["key"].value<std::string>() == "eval.confirm_sets");
+    CHECK(spec2["axis"][0]["values"][1].value<int64_t>() == 10);
+    measured2.eval.confirm_sets = 10;
+    CHECK(measured2.to_toml() == two.to_toml());
+  }
   // Through the binary (which finds presets/ itself): the same run, config.toml and policy.
   REQUIRE(test::run_cli("train --preset paper --seed 4 --max-steps 2560 --quiet --out " + dir + "/p").code == 0);
   REQUIRE(test::run_cli("train --seed 4 --max-steps 2560 --quiet --out " + dir + "/d").code == 0);
