@@ -23,10 +23,12 @@ struct AdamStep {
 
 [[gnu::always_inline]] inline void adam_loop(const AdamStep& a, std::int64_t n, float* params, const float* grad,
                                              float* m, float* v) {
+  // Copies: the stores through m, v and params could otherwise alias `a` for the vectoriser.
+  const float beta1 = a.beta1, beta2 = a.beta2, step = a.step, root_bias2 = a.root_bias2, eps = a.eps;
   for (std::int64_t i = 0; i < n; ++i) {
-    m[i] = a.beta1 * m[i] + (1.0f - a.beta1) * grad[i];
-    v[i] = a.beta2 * v[i] + (1.0f - a.beta2) * (grad[i] * grad[i]);
-    params[i] -= a.step * m[i] / (std::sqrt(v[i]) / a.root_bias2 + a.eps);
+    m[i] = beta1 * m[i] + (1.0f - beta1) * grad[i];
+    v[i] = beta2 * v[i] + (1.0f - beta2) * (grad[i] * grad[i]);
+    params[i] -= step * m[i] / (std::sqrt(v[i]) / root_bias2 + eps);
   }
 }
 
