@@ -36,7 +36,7 @@ void adam_sse2(const AdamStep& a, std::int64_t n, float* params, const float* gr
   adam_loop(a, n, params, grad, m, v);
 }
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#if NLINKRL_HAVE_AVX2_KERNELS
 [[gnu::target("avx2")]] void adam_avx2(const AdamStep& a, std::int64_t n, float* params, const float* grad, float* m,
                                        float* v) {
   adam_loop(a, n, params, grad, m, v);
@@ -50,7 +50,7 @@ void FlatAdam::step(float* params, const float* grad) {
   const float bias1 = static_cast<float>(1.0 - fixed::pow(beta1_, static_cast<double>(t_)));
   const float bias2 = static_cast<float>(1.0 - fixed::pow(beta2_, static_cast<double>(t_)));
   const AdamStep a{beta1_, beta2_, lr_ / bias1, std::sqrt(bias2), eps_};
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#if NLINKRL_HAVE_AVX2_KERNELS
   if (fixed::kernels() == fixed::Kernels::kAvx2) return adam_avx2(a, m_.size(), params, grad, m_.data(), v_.data());
 #endif
   adam_sse2(a, m_.size(), params, grad, m_.data(), v_.data());

@@ -11,12 +11,6 @@
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/fixed_math.hpp"
 
-// The AVX2 entry points need GCC's or Clang's target attribute and an x86-64 CPU check.
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-#define NLINKRL_HAVE_AVX2_KERNELS 1
-#else
-#define NLINKRL_HAVE_AVX2_KERNELS 0
-#endif
 
 namespace nlinkrl::fixed {
 namespace {
@@ -60,11 +54,14 @@ NLINKRL_KERNEL V splat(float s) {
 
 // The eight partial sums p_0..p_7 of one output as 8 / L registers of L lanes (SSE: p_0..p_3,
 // p_4..p_7), combined in the documented order ((p0 + p1) + (p2 + p3)) + ((p4 + p5) + (p6 + p7)).
+NLINKRL_KERNEL float combine(const float* p) {
+  return ((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7]));
+}
 template <class V>
 NLINKRL_KERNEL float combine(const V* acc) {
   float p[8];
   std::memcpy(p, acc, sizeof p);
-  return ((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7]));
+  return combine(p);
 }
 
 // Pairwise sums of neighbouring lanes, per 128-bit half (SSE3's and AVX's hadd):
@@ -225,7 +222,7 @@ void affine_scalar(const float* W, const float* b, int rows, int cols, const flo
     const float* w = W + static_cast<std::size_t>(i) * cols;
     float p[8] = {};
     for (int k = 0; k < cols; ++k) p[k % 8] += w[k] * x[k];
-    y[i] = b[i] + (((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7])));
+    y[i] = b[i] + combine(p);
   }
 }
 

@@ -12,6 +12,14 @@
 
 #include <cstddef>
 
+// AVX2 entry points need GCC's or Clang's target attribute and an x86-64 CPU check
+// (util/fixed_dense.cpp, rl/flat_adam.cpp).
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define NLINKRL_HAVE_AVX2_KERNELS 1
+#else
+#define NLINKRL_HAVE_AVX2_KERNELS 0
+#endif
+
 namespace nlinkrl::fixed {
 
 enum class Kernels { kSse2, kAvx2 };
