@@ -21,8 +21,8 @@ struct TrainFlags {
   std::string normalize_obs, normalize_reward, eval_trigger;
   int eval_every = 1, confirm_sets = 0;
   long max_steps = 0;
-  int copies = 1, threads = 1;
-  double train_x_init = 0;
+  int copies = 1, threads = 1, attempts = 1;
+  double train_x_init = 0, hard_starts = 0;
   CurriculumConfig cl;
   bool quiet = false;
 };
@@ -83,6 +83,8 @@ void apply_flags(TrainConfig& c, const TrainFlags& f, const CLI::App& app) {
   if (given("--action")) c.action = f.action;
   if (given("--max-steps")) c.max_steps = f.max_steps;
   if (given("--copies")) c.copies = f.copies;
+  if (given("--attempts")) c.attempts = f.attempts;
+  if (given("--hard-starts")) c.hard_starts = f.hard_starts;
   if (given("--train-x-init")) c.train_x_init = f.train_x_init;
   if (given("--test-error")) c.eval.test_error = f.test_error;
   c.model = model_options_with_flags(c.model, f.model, app);
@@ -143,10 +145,16 @@ void add_train(CLI::App& root, Runner& run) {
       ->check(CLI::IsMember({"continuous", "discrete"}));
   app->add_option("--max-steps", f->max_steps, "training budget in timesteps (default n_learn)");
   app->add_option("--copies", f->copies, "environment copies stepped together (default 1)");
+  app->add_option("--attempts", f->attempts,
+                  "trainings from fresh seeds until one passes, each with the whole budget, in "
+                  "<out>/attempt_<a>/ (1: one training, the paper; default)");
+  app->add_option("--hard-starts", f->hard_starts,
+                  "share of training episodes that start from the initial state of a test that failed an "
+                  "evaluation or confirmation set (the last 64; never a final fresh set; default 0)");
   app->add_option("--train-x-init", f->train_x_init,
                   "training episodes start uniform in +-this (0: the task's x_init, as the tests; default)");
   add_test_error_option(*app, f->test_error, "(default: the config's, else positions)");
-  app->add_option("--preset", f->preset, "presets/NAME.toml under the config file and flags (paper: the default; robust; robust_2link; robust_4link)");
+  app->add_option("--preset", f->preset, "presets/NAME.toml under the config file and flags (paper: the default; robust; robust_round2; robust_2link; robust_4link)");
   app->add_option("--config", f->config_file, "TOML file with any value of DESIGN's tables (over --preset; flags override it)")
       ->check(CLI::ExistingFile);
   app->add_option("--normalize-obs", f->normalize_obs,

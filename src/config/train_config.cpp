@@ -88,6 +88,8 @@ std::vector<Field> fields(TrainConfig& c) {
       {"run", "max_steps", &c.max_steps},
       {"run", "copies", &c.copies},
       {"run", "train_x_init", &c.train_x_init},
+      {"run", "hard_starts", &c.hard_starts},
+      {"run", "attempts", &c.attempts},
       {"run", "checkpoint_every", &c.checkpoint_every},
       {"run", "keep_checkpoints", &c.keep_checkpoints},
   };
@@ -311,6 +313,9 @@ void TrainConfig::validate() const {
   require(action == "continuous" || action == "discrete",
           fmt::format("action must be continuous or discrete, got '{}'", action));
   require(copies >= 1 && copies <= 1024, fmt::format("copies must be in 1..1024, got {}", copies));
+  require(std::isfinite(hard_starts) && hard_starts >= 0 && hard_starts <= 1,
+          fmt::format("run.hard_starts must be in 0..1, got {}", hard_starts));
+  require(attempts >= 1 && attempts <= 100, fmt::format("run.attempts must be in 1..100, got {}", attempts));
   require(std::isfinite(train_x_init) && train_x_init >= 0 && train_x_init <= 10,
           fmt::format("train_x_init must be in 0..10 (0: the task's x_init), got {}", train_x_init));
   require(static_cast<long>(rollout_steps()) * copies <= 10000000,

@@ -21,15 +21,19 @@ EvalProtocol EvalProtocol::of(const PendulumModel& model) {
 
 int EvalProtocol::default_n_test(int links) { return links >= 3 ? 70 : 50; }
 
-EvalResult evaluate(const PendulumModel& model, Controller& controller, const EvalProtocol& protocol,
-                    std::uint64_t seed) {
+Eigen::MatrixXd test_initial_states(const PendulumModel& model, const EvalProtocol& protocol, std::uint64_t seed) {
   if (protocol.n_test < 1) throw UserError(fmt::format("n_test must be >= 1, got {}", protocol.n_test));
   TaskParams task = model.task();
   task.x_init = protocol.x_init;
   const PendulumModel test_model(model.options(), task);
   PendulumBatch batch(test_model, protocol.n_test, seed);
   batch.reset_all();
-  return evaluate_from(model, controller, protocol, batch.states());
+  return batch.states();
+}
+
+EvalResult evaluate(const PendulumModel& model, Controller& controller, const EvalProtocol& protocol,
+                    std::uint64_t seed) {
+  return evaluate_from(model, controller, protocol, test_initial_states(model, protocol, seed));
 }
 
 EvalResult evaluate_from(const PendulumModel& model, Controller& controller,

@@ -29,6 +29,7 @@ nlohmann::json ResumeState::to_json() const {
           {"env_states", env_states}, {"episode_steps", episode_steps},
           {"episode_starts", episode_starts}, {"curriculum", curriculum}, {"success", success}};
   if (!normalizer.is_null()) j["normalizer"] = normalizer;  // files without one stay as before
+  if (!hard_starts.is_null()) j["hard_starts"] = hard_starts;
   return j;
 }
 
@@ -55,6 +56,7 @@ ResumeState ResumeState::from_json(const nlohmann::json& j) {
     s.curriculum = j.at("curriculum");
     j.at("success").get_to(s.success);
     if (j.contains("normalizer")) s.normalizer = j.at("normalizer");
+    if (j.contains("hard_starts")) s.hard_starts = j.at("hard_starts");
   } catch (const nlohmann::json::exception& e) {
     throw UserError(fmt::format("resume state has a missing or mistyped field: {}", e.what()));
   }

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "nlinkrl/train/attempts.hpp"
 #include "nlinkrl/train/trainer.hpp"
 #include "nlinkrl/sweep/results_file.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
@@ -132,7 +133,10 @@ SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const Sweep
         topt.quiet = true;
         const auto summary = train(cell.config, run_dir, false, topt);
         results.append(row_of(cell, seed_axis, summary));
-        if (!o.keep_checkpoints) fs::remove_all(run_dir + "/checkpoints");
+        if (!o.keep_checkpoints) {
+          fs::remove_all(run_dir + "/checkpoints");
+          for (int a = 1; fs::exists(attempt_dir(run_dir, a)); ++a) fs::remove_all(attempt_dir(run_dir, a) + "/checkpoints");
+        }
         outcome = summary.success ? fmt::format("success at {} steps", summary.timesteps)
                                   : fmt::format("no success in {} steps", summary.timesteps);
         outcome += fmt::format(", {:.1f} s", summary.wall_s);

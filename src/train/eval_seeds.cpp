@@ -1,17 +1,8 @@
 #include "nlinkrl/train/eval_seeds.hpp"
 
+#include "nlinkrl/util/random.hpp"
+
 namespace nlinkrl {
-namespace {
-
-std::uint64_t splitmix64(std::uint64_t z) {
-  z += 0x9e3779b97f4a7c15ULL;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
-
-}  // namespace
-
 // Linear in i and set (kept as they were: the recorded tables depend on them); 17 i + 1 stays
 // below 999 983 + 7 for the first 58 000 evaluations.
 std::uint64_t eval_seed(std::uint64_t seed, int i) { return seed * 1000003ULL + 17ULL * i + 1; }

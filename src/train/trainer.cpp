@@ -30,6 +30,7 @@
 #include "nlinkrl/rl/ppo.hpp"
 #include "nlinkrl/rl/ppo_schedule.hpp"
 #include "nlinkrl/rl/reward_scaler.hpp"
+#include "nlinkrl/train/attempts.hpp"
 #include "nlinkrl/train/eval_seeds.hpp"
 #include "nlinkrl/train/progress_row.hpp"
 #include "nlinkrl/rl/rollout_buffer.hpp"
@@ -156,6 +157,7 @@ class TrainingRun {
                                                    : std::nullopt),
         rng_policy_(random_stream(config.seed, 1)),
         rng_shuffle_(random_stream(config.seed, 2)),
+        rng_hard_(random_stream(config.seed, 3)),
         checkpoints_(run_dir_, config.keep_checkpoints),
         protocol_(protocol_of(config, model_)),
         live_(policy_, f_max_, normalizer()),
@@ -274,6 +276,7 @@ class TrainingRun {
         if (envs_.truncated()[k]) truncated_.push_back({k, envs_.states().row(k).transpose().cast<float>()});
       for (int k = 0; k < K_; ++k) episode_starts_[k] = dones_[k];
       envs_.reset_done();
+      replay_hard_starts();
       count_observations();
       for (auto& [k, final_obs] : truncated_) {
         if (obs_norm_) obs_norm_->normalize(final_obs);
@@ -309,6 +312,35 @@ class TrainingRun {
     }
   }
 
+  // run.hard_starts: the failed tests of an evaluation (from the test states of its seed) into
+  // the pool. A test stopped early by a failure elsewhere is not known to fail: it is left out.
+  void remember_failed_starts(const EvalResult& r, std::uint64_t seed) {
+    if (config_.hard_starts <= 0 || r.pass) return;
+    const Eigen::MatrixXd starts = test_initial_states(model_, protocol_, seed);
+    for (int t = 0; t < r.tests; ++t) {
+      const double e = r.errors[t];
+      if (std::isnan(e) || e < protocol_.max_test_error) continue;
+      const std::size_t slot = hard_pool_.size() < static_cast<std::size_t>(kHardStartPool) * D_
+                                   ? hard_pool_.size() / D_
+                                   : static_cast<std::size_t>(hard_next_);
+      if (slot * D_ == hard_pool_.size()) hard_pool_.resize(hard_pool_.size() + D_);
+      else hard_next_ = (hard_next_ + 1) % kHardStartPool;
+      for (int i = 0; i < D_; ++i) hard_pool_[slot * D_ + i] = starts(t, i);
+    }
+  }
+
+  // run.hard_starts: each copy that was just reset starts, with that probability, from a state
+  // of the pool instead (the batch's own draw is made either way, so its stream is unchanged).
+  void replay_hard_starts() {
+    if (config_.hard_starts <= 0 || hard_pool_.empty()) return;
+    const std::uint64_t n = hard_pool_.size() / D_;
+    for (int k = 0; k < K_; ++k) {
+      if (!dones_[k] || !(uniform01(rng_hard_) < config_.hard_starts)) continue;
+      const std::uint64_t pick = uniform_index(rng_hard_, n);
+      for (int i = 0; i < D_; ++i) envs_.states()(k, i) = hard_pool_[pick * D_ + i];
+    }
+  }
+
   // The paper's gate: evaluate when the rollout's (unscaled) mean reward and the last loss are
   // good; or, trigger "every", when the reward is good and trigger_every rollouts have passed
   // since the last evaluation. What passes is the same either way.
@@ -327,11 +359,13 @@ class TrainingRun {
     const auto t_eval = std::chrono::steady_clock::now();
     const int i = loop_.evaluations++;
     last_eval_ = evaluate(model_, live_, gate, eval_seed(config_.seed, i));
+    remember_failed_starts(last_eval_, eval_seed(config_.seed, i));
     confirm_failed_ = 0;
     // eval.confirm_sets: a pass stands only if it holds on further fresh states; the first
     // set that fails is the evaluation's result (what the row and summary report).
     for (int j = 0; last_eval_.pass && j < config_.eval.confirm_sets; ++j) {
       EvalResult confirm = evaluate(model_, live_, gate, confirm_seed(config_.seed, i, j));
+      remember_failed_starts(confirm, confirm_seed(config_.seed, i, j));
       if (!confirm.pass) {
         last_eval_ = std::move(confirm);
         confirm_failed_ = j + 1;
@@ -434,6 +468,7 @@ class TrainingRun {
     s.curriculum = curriculum_ ? curriculum_->to_json() : nlohmann::json();
     if (obs_norm_) s.normalizer["obs_rms"] = obs_norm_->to_json();
     if (reward_scaler_) s.normalizer["reward"] = reward_scaler_->to_json();
+    if (config_.hard_starts > 0) s.hard_starts = {{"pool", hard_pool_}, {"next", hard_next_}, {"rng", rng_text(rng_hard_)}};
     return s;
   }
 
@@ -493,6 +528,19 @@ class TrainingRun {
     if (curriculum_) curriculum_->from_json(s.curriculum);
     if (obs_norm_) obs_norm_->from_json(s.normalizer.at("obs_rms"));
     if (reward_scaler_) reward_scaler_->from_json(s.normalizer.at("reward"));
+    if (config_.hard_starts > 0) {
+      if (s.hard_starts.is_null()) throw UserError("resume state: no hard_starts, which run.hard_starts needs");
+      try {
+        s.hard_starts.at("pool").get_to(hard_pool_);
+        s.hard_starts.at("next").get_to(hard_next_);
+        rng_restore(rng_hard_, s.hard_starts.at("rng").get<std::string>());
+      } catch (const nlohmann::json::exception& e) {
+        throw UserError(fmt::format("resume state: hard_starts is damaged: {}", e.what()));
+      }
+      const std::size_t pool_max = static_cast<std::size_t>(kHardStartPool) * D_;
+      if (hard_pool_.size() % D_ != 0 || hard_pool_.size() > pool_max || hard_next_ < 0 || hard_next_ >= kHardStartPool)
+        throw UserError("resume state: hard_starts does not fit the run");
+    }
     std::ifstream in(run_dir_ + "/progress.csv");
     std::string line;
     std::getline(in, line);  // header
@@ -561,6 +609,12 @@ class TrainingRun {
   std::optional<ObsNormalizer> obs_norm_;    // ppo.normalize_obs: SB3 VecNormalize's obs_rms
   std::optional<RewardScaler> reward_scaler_;  // ppo.normalize_reward: its ret_rms and returns
   std::mt19937_64 rng_policy_, rng_shuffle_;
+  // run.hard_starts: the initial states of tests that failed an evaluation or a confirmation
+  // set (never a final fresh set), the last kHardStartPool of them, D values each.
+  static constexpr int kHardStartPool = 64;
+  std::mt19937_64 rng_hard_;
+  std::vector<double> hard_pool_;
+  int hard_next_ = 0;  // the slot the next failed start overwrites once the pool is full
   CheckpointManager checkpoints_;
   const EvalProtocol protocol_;
   ActorController live_;
@@ -606,7 +660,7 @@ int TrainSummary::reeval_tests() const {
 nlohmann::json TrainSummary::to_json() const {
   nlohmann::json sets = nlohmann::json::array();
   for (const auto& r : reeval) sets.push_back({{"seed", r.seed}, {"passed", r.passed}, {"tests", r.tests}, {"pass", r.pass}});
-  return {
+  nlohmann::json j = {
       {"success", success},
       {"timesteps", timesteps},
       {"wall_s", wall_s},
@@ -623,6 +677,48 @@ nlohmann::json TrainSummary::to_json() const {
       {"reeval", sets},
       {"time_s", {{"rollouts", rollout_s}, {"updates", update_s}, {"evaluations", eval_s}}},
   };
+  if (!attempts.empty()) {
+    nlohmann::json list = nlohmann::json::array();
+    for (const auto& a : attempts)
+      list.push_back({{"seed", a.seed}, {"success", a.success}, {"timesteps", a.timesteps}, {"wall_s", a.wall_s},
+                      {"evaluations", a.evaluations}});
+    j["attempts"] = list;
+  }
+  return j;
+}
+
+TrainSummary TrainSummary::from_json(const nlohmann::json& j, const std::string& origin) {
+  try {
+    TrainSummary s;
+    j.at("success").get_to(s.success);
+    j.at("timesteps").get_to(s.timesteps);
+    j.at("wall_s").get_to(s.wall_s);
+    j.at("eval_passed").get_to(s.eval_passed);
+    j.at("eval_stopped_early").get_to(s.eval_stopped_early);
+    j.at("eval_tests").get_to(s.eval_tests);
+    s.test_error = parse_test_error(j.at("test_error").get<std::string>(), "test_error");
+    j.at("evaluations").get_to(s.evaluations);
+    j.at("seed").get_to(s.seed);
+    j.at("links").get_to(s.links);
+    j.at("action").get_to(s.action);
+    j.at("copies").get_to(s.copies);
+    j.at("curriculum").get_to(s.curriculum);
+    for (const auto& r : j.at("reeval"))
+      s.reeval.push_back({r.at("seed").get<std::uint64_t>(), r.at("passed").get<int>(), r.at("tests").get<int>(),
+                          r.at("pass").get<bool>()});
+    const auto& t = j.at("time_s");
+    t.at("rollouts").get_to(s.rollout_s);
+    t.at("updates").get_to(s.update_s);
+    t.at("evaluations").get_to(s.eval_s);
+    if (j.contains("attempts"))
+      for (const auto& a : j.at("attempts"))
+        s.attempts.push_back({a.at("seed").get<std::uint64_t>(), a.at("success").get<bool>(),
+                              a.at("timesteps").get<long>(), a.at("wall_s").get<double>(),
+                              a.at("evaluations").get<int>()});
+    return s;
+  } catch (const nlohmann::json::exception& e) {
+    throw UserError(fmt::format("{} is damaged: {}", origin, e.what()));
+  }
 }
 
 TrainSummary train(const TrainConfig& config, const std::string& run_dir, bool resume, const TrainOptions& options) {
@@ -630,6 +726,7 @@ TrainSummary train(const TrainConfig& config, const std::string& run_dir, bool r
   std::error_code ec;
   fs::create_directories(run_dir, ec);
   if (ec) throw UserError(fmt::format("cannot create run directory '{}': {}", run_dir, ec.message()));
+  if (config.attempts > 1) return train_attempts(config, run_dir, resume, options);
   return TrainingRun(config, run_dir, options).run(resume);
 }
 

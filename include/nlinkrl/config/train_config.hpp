@@ -31,6 +31,8 @@ struct TrainConfig {
   int copies = 1;                     // environment copies stepped together
   double train_x_init = 0;            // training episodes start uniform in +-train_x_init; 0 = task.x_init
                                       // (the paper's: training and tests from one range)
+  double hard_starts = 0;             // share of training episodes started from failed test starts
+  int attempts = 1;                   // trainings from fresh seeds until one passes (train/attempts.hpp)
   int checkpoint_every = 5;           // rollouts between checkpoints
   int keep_checkpoints = 3;
 

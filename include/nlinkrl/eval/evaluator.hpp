@@ -48,6 +48,8 @@ struct EvalResult {
 // pass the unassisted system (no spring-dampers) for the paper's protocol.
 EvalResult evaluate(const PendulumModel& model, Controller& controller, const EvalProtocol& protocol,
                     std::uint64_t seed);
+// Those initial states, one row per test.
+Eigen::MatrixXd test_initial_states(const PendulumModel& model, const EvalProtocol& protocol, std::uint64_t seed);
 
 // The same protocol from given initial states (one row per test), e.g. a zone cell's.
 EvalResult evaluate_from(const PendulumModel& model, Controller& controller,

@@ -42,6 +42,8 @@ struct ResumeState : RunCounters {
   // The observation normaliser's and reward scaler's state ({"obs_rms": .., "reward": ..});
   // null (and not written) when the run has neither.
   nlohmann::json normalizer;
+  // run.hard_starts' pool of failed test starts and its generator; null when off.
+  nlohmann::json hard_starts;
 
   nlohmann::json to_json() const;
   // Reads every field with its type; UserError naming the first missing or mistyped one.

@@ -46,10 +46,22 @@ struct TrainSummary {
   std::string curriculum;
   std::vector<ReevalSet> reeval;
   double rollout_s = 0, update_s = 0, eval_s = 0;  // this session's time, by phase
+  // run.attempts > 1 (train/attempts.hpp): every training made, in order; the fields above
+  // are then the last one's, with timesteps, wall_s, evaluations and the times summed.
+  struct Attempt {
+    std::uint64_t seed = 0;
+    bool success = false;
+    long timesteps = 0;
+    double wall_s = 0;
+    int evaluations = 0;
+  };
+  std::vector<Attempt> attempts;
 
   int reeval_passed() const;
   int reeval_tests() const;
   nlohmann::json to_json() const;
+  // The summary.json of to_json(); UserError naming `origin` if a field is missing or mistyped.
+  static TrainSummary from_json(const nlohmann::json& j, const std::string& origin);
 };
 
 // Runs (or, with resume = true, continues) the training in `run_dir`: config.toml,

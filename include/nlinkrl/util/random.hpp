@@ -8,8 +8,17 @@
 
 namespace nlinkrl {
 
-// Stream ids in use: 0 network initialisation, 1 action sampling, 2 minibatch order.
+// Stream ids in use: 0 network initialisation, 1 action sampling, 2 minibatch order, 3 hard
+// starts (run.hard_starts).
 std::mt19937_64 random_stream(std::uint64_t seed, std::uint64_t id);
+
+// SplitMix64's finaliser: a 64-bit mix for deriving seeds (eval_seeds, attempts) by hashing.
+inline std::uint64_t splitmix64(std::uint64_t z) {
+  z += 0x9e3779b97f4a7c15ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
 
 // Uniform in [0, 1) from 53 random bits (std::generate_canonical's draw, spelt out).
 double uniform01(std::mt19937_64& rng);
