@@ -433,16 +433,22 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
   const TrainConfig robust = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust.toml"}, 3);
   CHECK(robust.ppo.normalize_obs);
   CHECK(robust.eval.trigger == "every");
-  CHECK(robust.eval.confirm_sets == 5);
+  CHECK(robust.eval.confirm_sets == 10);
+  CHECK(robust.attempts == 3);
   // The held-out sweeps run the preset's values (a sweep spec has no preset): they must not drift.
-  for (const int links : {2, 3}) {
-    const std::string spec = fmt::format("{}/tools/experiments/robust_heldout_{}link.toml", NLINKRL_SOURCE_DIR, links);
+  // Round 2's (kept as presets/robust_round2.toml) ran on 2 and 3 links, round 3's on 3.
+  const auto fixed_of = [](const std::string& spec) {
     std::ostringstream fixed;
     fixed << *toml::parse_file(spec)["fixed"].as_table();
+    return TrainConfig::from_toml_string(fixed.str(), spec);
+  };
+  for (const int links : {2, 3}) {
+    const std::string spec = fmt::format("{}/tools/experiments/robust_heldout_{}link.toml", NLINKRL_SOURCE_DIR, links);
     INFO(spec);
-    CHECK(TrainConfig::from_toml_string(fixed.str(), spec).to_toml() ==
-          TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust.toml"}, links).to_toml());
+    CHECK(fixed_of(spec).to_toml() ==
+          TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_round2.toml"}, links).to_toml());
   }
+  CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_round3_heldout.toml").to_toml() == robust.to_toml());
   {  // presets/robust_4link.toml and the 4-link sweep it was measured with (docs/robust.md).
     const std::string spec = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_4link_2m_gamma0995.toml";
     std::ostringstream fixed;
