@@ -2,6 +2,7 @@
 // starts. What enters the pool must be exactly such states (never a final fresh set's), the
 // run must differ from the plain one only after its first failed evaluation, and a resumed run
 // must equal an uninterrupted one.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -10,6 +11,7 @@
 
 #include "nlinkrl/env/pendulum_model.hpp"
 #include "nlinkrl/eval/evaluator.hpp"
+#include "nlinkrl/io/policy_file.hpp"
 #include "nlinkrl/train/eval_seeds.hpp"
 #include "nlinkrl/train/trainer.hpp"
 #include "nlinkrl/util/read_file.hpp"
@@ -118,6 +120,53 @@ TEST_CASE("run.hard_starts: a run stopped and resumed equals an uninterrupted on
     if (e.path().filename().string().rfind("resume_", 0) == 0) std::ofstream(e.path()) << state.dump();
   c.max_steps = 6400;
   CHECK_THROWS_WITH(train(c, straight, true, {true}), Catch::Contains("hard_starts"));
+}
+
+// 2 links, seed 2, an evaluation after every rollout, half the starts from the pool: the plain
+// run stops at rollout 34 with a policy that passes its 50 tests but fails a state of its pool
+// (found by running seeds 0-9; the guards below re-check it from the policy file).
+TEST_CASE("eval.confirm_hard_starts: a pass stops the run only if it also holds on every pool state",
+          "[hard_starts][train][confirm]") {
+  use_threads(1);
+  TrainConfig c = TrainConfig::defaults(2);
+  c.seed = 2;
+  c.eval.trigger = "every";
+  c.eval.reward_threshold = 0;
+  c.eval.reeval_sets = 0;
+  c.hard_starts = 0.5;
+  const std::string plain_dir = hard_fresh_dir("pool-plain"), dir = hard_fresh_dir("pool-confirmed");
+  const TrainSummary plain = train(c, plain_dir, false, {true});
+  c.eval.confirm_hard_starts = true;
+  const TrainSummary confirmed = train(c, dir, false, {true});
+
+  // Judged apart from the trainer: a policy file on the pool of its run's last checkpoint.
+  const auto passes_pool = [](const std::string& run) {
+    const auto pool = last_hard_resume_state(run).at("hard_starts").at("pool").get<std::vector<double>>();
+    const auto loaded = load_policy(run + "/policy.pt");
+    TorchScriptController controller(loaded.module);
+    const PendulumModel model = model_from_meta(loaded.meta);
+    const int D = model.state_dim();
+    Eigen::MatrixXd states(static_cast<Eigen::Index>(pool.size()) / D, D);
+    for (Eigen::Index r = 0; r < states.rows(); ++r)
+      for (int i = 0; i < D; ++i) states(r, i) = pool[r * D + i];
+    REQUIRE(states.rows() > 0);
+    return evaluate_from(model, controller, EvalProtocol::of(model), states).pass;
+  };
+  REQUIRE(plain.success);
+  REQUIRE_FALSE(passes_pool(plain_dir));  // the case tests something only if the plain pass fails its pool
+  REQUIRE(confirmed.success);
+  CHECK(passes_pool(dir));
+
+  // The same run up to the rejected pass, which is recorded as a failed evaluation on the pool.
+  const auto a = test::progress_cells(plain_dir), b = test::progress_cells(dir);
+  REQUIRE(b.size() > a.size());
+  CHECK(std::equal(a.begin(), a.end() - 1, b.begin()));
+  const auto& rejected = b.at(a.size() - 1);
+  CHECK(rejected.at(14) == "0");
+  CHECK(rejected.at(12) != "50");  // the pool's size, not the evaluation's 50 tests
+
+  c.hard_starts = 0;
+  CHECK_THROWS_WITH(c.validate(), Catch::Contains("eval.confirm_hard_starts needs run.hard_starts > 0"));
 }
 
 TEST_CASE("run.hard_starts is checked", "[hard_starts][config]") {

@@ -448,7 +448,15 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
     CHECK(fixed_of(spec).to_toml() ==
           TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_round2.toml"}, links).to_toml());
   }
-  CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_round3_heldout.toml").to_toml() == robust.to_toml());
+  CHECK(robust.eval.confirm_hard_starts);
+  CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_round3_confirm_pool.toml").to_toml() ==
+        robust.to_toml());
+  {  // round 3 before the pool confirmation, as measured on seeds 4000-4099
+    TrainConfig before = robust;
+    before.eval.confirm_hard_starts = false;
+    CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_round3_heldout.toml").to_toml() ==
+          before.to_toml());
+  }
   {  // presets/robust_4link.toml and the 4-link sweep it was measured with (docs/robust.md).
     const std::string spec = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_4link_2m_gamma0995.toml";
     std::ostringstream fixed;

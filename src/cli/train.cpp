@@ -18,7 +18,7 @@ struct TrainFlags {
   int links = 1;
   std::uint64_t seed = 0;
   std::string out, action, config_file, preset, resume, test_error, time_limit;
-  std::string normalize_obs, normalize_reward, eval_trigger;
+  std::string normalize_obs, normalize_reward, eval_trigger, confirm_hard_starts;
   int eval_every = 1, confirm_sets = 0;
   long max_steps = 0;
   int copies = 1, threads = 1, attempts = 1;
@@ -94,6 +94,7 @@ void apply_flags(TrainConfig& c, const TrainFlags& f, const CLI::App& app) {
   if (given("--eval-trigger")) c.eval.trigger = f.eval_trigger;
   if (given("--eval-every")) c.eval.trigger_every = f.eval_every;
   if (given("--confirm-sets")) c.eval.confirm_sets = f.confirm_sets;
+  if (given("--confirm-hard-starts")) c.eval.confirm_hard_starts = f.confirm_hard_starts == "on";
   CurriculumConfig& cl = c.curriculum;
   if (given("--cl-values")) cl.values = f.cl.values;
   if (given("--cl-schedule")) cl.schedule = f.cl.schedule;
@@ -173,6 +174,10 @@ void add_train(CLI::App& root, Runner& run) {
   app->add_option("--confirm-sets", f->confirm_sets,
                   "a passed evaluation stops the run only if it also passes this many sets of fresh "
                   "initial states (0: the paper, default)");
+  app->add_option("--confirm-hard-starts", f->confirm_hard_starts,
+                  "on: a passed evaluation stops the run only if it also passes every state of the "
+                  "--hard-starts pool; off (default)")
+      ->check(CLI::IsMember({"on", "off"}));
   app->add_option("--resume", f->resume, "continue the run in this directory from its last checkpoint")
       ->check(CLI::ExistingDirectory);
   add_model_options(*app, f->model, false);

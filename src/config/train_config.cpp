@@ -71,6 +71,7 @@ std::vector<Field> fields(TrainConfig& c) {
       {"eval", "test_error", &c.eval.test_error},
       {"eval", "reeval_sets", &c.eval.reeval_sets},
       {"eval", "confirm_sets", &c.eval.confirm_sets},
+      {"eval", "confirm_hard_starts", &c.eval.confirm_hard_starts},
       {"eval", "trigger", &c.eval.trigger},
       {"eval", "trigger_every", &c.eval.trigger_every},
       {"curriculum", "values", &c.curriculum.values},
@@ -315,6 +316,8 @@ void TrainConfig::validate() const {
   require(copies >= 1 && copies <= 1024, fmt::format("copies must be in 1..1024, got {}", copies));
   require(std::isfinite(hard_starts) && hard_starts >= 0 && hard_starts <= 1,
           fmt::format("run.hard_starts must be in 0..1, got {}", hard_starts));
+  require(!eval.confirm_hard_starts || hard_starts > 0,
+          "eval.confirm_hard_starts needs run.hard_starts > 0 (the pool it confirms on)");
   require(attempts >= 1 && attempts <= 100, fmt::format("run.attempts must be in 1..100, got {}", attempts));
   require(std::isfinite(train_x_init) && train_x_init >= 0 && train_x_init <= 10,
           fmt::format("train_x_init must be in 0..10 (0: the task's x_init), got {}", train_x_init));

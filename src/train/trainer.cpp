@@ -371,6 +371,17 @@ class TrainingRun {
         confirm_failed_ = j + 1;
       }
     }
+    // eval.confirm_hard_starts: and every state of the pool (its failures are in it already).
+    if (last_eval_.pass && config_.eval.confirm_hard_starts && !hard_pool_.empty()) {
+      const Eigen::Index n = static_cast<Eigen::Index>(hard_pool_.size()) / D_;
+      const Eigen::MatrixXd pool = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+          hard_pool_.data(), n, D_);
+      EvalResult on_pool = evaluate_from(model_, live_, gate, pool);
+      if (!on_pool.pass) {
+        last_eval_ = std::move(on_pool);
+        confirm_failed_ = config_.eval.confirm_sets + 1;
+      }
+    }
     eval_s_ += seconds_since(t_eval);
     loop_.success = last_eval_.pass;
     return true;
@@ -420,7 +431,9 @@ class TrainingRun {
                                         ? fmt::format(" and {} confirmation sets", config_.eval.confirm_sets)
                                         : "")
                       : fmt::format(" | eval fail ({}{} of {} failed{})",
-                                    confirm_failed_ > 0 ? fmt::format("confirmation set {}: ", confirm_failed_) : "",
+                                    confirm_failed_ > config_.eval.confirm_sets ? std::string("hard-start pool: ")
+                                    : confirm_failed_ > 0 ? fmt::format("confirmation set {}: ", confirm_failed_)
+                                                          : std::string(),
                                     last_eval_.failed, last_eval_.tests,
                                     last_eval_.stopped_early ? ", stopped early" : "");
     fmt::print("t {:>7} | reward {:.3f} | loss {:.4g} (pg {:.3g} vf {:.3g}) | std {:.3f}{} | {:.0f} steps/s{}\n",

@@ -22,6 +22,9 @@ struct EvalConfig {
   // before the run stops (0: the paper, one pass is success). Their states are drawn apart
   // from the evaluation's and the final re-evaluation's, so reeval stays unseen.
   int confirm_sets = 0;
+  // ... and every state of the run's hard-start pool (run.hard_starts): the states earlier
+  // policies failed from, where a lucky pass is most likely to be caught.
+  bool confirm_hard_starts = false;
   // When to evaluate: "gate" (paper: reward > lambda_r and loss < lambda_l) or "every"
   // (reward > lambda_r, at most once per trigger_every rollouts; no loss condition).
   std::string trigger = "gate";
