@@ -3,6 +3,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
+#include <vector>
+#include <algorithm>
+#include <cmath>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -256,6 +260,63 @@ TEST_CASE("eval and zone judge by the policy's recorded criterion, and --test-er
 
 // lqr --config: the reference controller for a task row of a config file (the 4-link row of
 // docs/robust.md was chosen with it), clamped at that row's force; --links still overrides.
+// eval --trace: one test's trajectory. Judged apart from the evaluator: a passing test's e is
+// the max of |x|, |phi| over the rows of its last quarter; a blown-up test's trace ends at the
+// first row above the blow-up bound (100).
+TEST_CASE("eval --trace writes one test's trajectory, from which its verdict can be re-derived", "[cli][eval]") {
+  const std::string dir = nlinkrl::test::fresh_dir("cli", "trace", true);
+  const std::string policy = std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt";
+  const std::string args = "eval " + policy + " --tests 6 --seed 7 --n-eval 400 --x-init 0.5";
+  const auto table = run(args);
+  REQUIRE(table.code == 0);
+  // The table's rows for tests 1 and 5 (found by running this command): one blew up, one passed.
+  REQUIRE_THAT(table.out, Catch::Contains("test   1: e = blew up"));
+  const auto at = table.out.find("test   5: e = ");
+  REQUIRE(at != std::string::npos);
+  const double e5 = std::stod(table.out.substr(at + 14, 12));
+  REQUIRE(table.out.substr(at + 14, 40).find("pass") != std::string::npos);
+
+  auto trace_rows = [&](int test) {
+    const std::string path = dir + "/test" + std::to_string(test) + ".csv";
+    const auto r = run(args + " --trace " + path + " --trace-test " + std::to_string(test));
+    REQUIRE(r.code == 0);
+    std::ifstream in(path);
+    std::string line;
+    std::getline(in, line);
+    CHECK(line == "t,x,phi1,xdot,phi1dot,force");
+    std::vector<std::vector<double>> rows;
+    while (std::getline(in, line)) {
+      std::vector<double> row;
+      std::stringstream cells(line);
+      for (std::string c; std::getline(cells, c, ',');) row.push_back(std::stod(c));
+      REQUIRE(row.size() == 6);
+      rows.push_back(row);
+    }
+    return rows;
+  };
+  const auto passed = trace_rows(5);
+  REQUIRE(passed.size() == 401);  // the initial state and 400 steps
+  CHECK(passed.back()[0] == Approx(400 * 0.02));
+  double e = 0;
+  for (std::size_t i = 300; i < passed.size(); ++i) e = std::max({e, std::abs(passed[i][1]), std::abs(passed[i][2])});
+  CHECK(e == Approx(e5).epsilon(1e-5));
+
+  const auto blew = trace_rows(1);
+  REQUIRE(blew.size() >= 2);
+  REQUIRE(blew.size() < 401);
+  auto full = [](const std::vector<double>& row) {
+    return std::max({std::abs(row[1]), std::abs(row[2]), std::abs(row[3]), std::abs(row[4])});
+  };
+  CHECK(full(blew.back()) > 100);
+  CHECK(full(blew[blew.size() - 2]) <= 100);
+
+  const auto bad = run(args + " --trace " + dir + "/x.csv --trace-test 7");
+  CHECK(bad.code == 2);
+  CHECK_THAT(bad.out, Catch::Contains("--trace-test must be in 1..6 (the number of tests), got 7"));
+  CHECK(run(args + " --trace " + dir + "/y.csv").code != 0);  // which test is not guessed
+  CHECK_FALSE(std::filesystem::exists(dir + "/y.csv"));
+}
+
 TEST_CASE("lqr --config designs for the config's model and task row", "[cli][lqr]") {
   const std::string dir = nlinkrl::test::fresh_dir("cli", "lqr-config", true);
   std::ofstream(dir + "/task.toml") << "[model]\nlinks = 2\n[task]\nforce_max = 30.0\nx_init = 0.01\n";

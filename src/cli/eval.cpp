@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "nlinkrl/env/pendulum_batch.hpp"
 #include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/io/policy_controller.hpp"
 #include "nlinkrl/io/policy_file.hpp"
@@ -19,13 +20,35 @@ namespace nlinkrl::cli {
 namespace {
 
 struct EvalFlags {
-  std::string policy, dump_actions, test_error;
-  int tests = 0, n_eval = EvalProtocol{}.n_eval, required = 0, dump_count = 64;
+  std::string policy, dump_actions, test_error, trace;
+  int tests = 0, n_eval = EvalProtocol{}.n_eval, required = 0, dump_count = 64, trace_test = 0;
   std::uint64_t seed = 12345;
   double max_test_error = 0, x_init = 0;
   ModelOptions model;
   bool json = false, torchscript = false;
 };
+
+// One test's trajectory: time, state and force per step, from its initial state to n_eval
+// steps or the step it blew up (the rule of TestJudge), so a failure can be looked at.
+std::string trace_csv(const PendulumModel& model, Controller& controller, const Eigen::RowVectorXd& start,
+                      const EvalProtocol& p) {
+  PendulumBatch one(model, 1);
+  one.states().row(0) = start;
+  std::string csv = "t";
+  for (const auto& n : model.state_names()) csv += "," + n;
+  csv += ",force\n";
+  Eigen::VectorXd f(1);
+  for (int step = 0; step <= p.n_eval; ++step) {
+    const auto s = one.states().row(0);
+    controller.forces(one.states(), f);
+    csv += fmt::format("{:.2f}", step * model.dt());
+    for (int c = 0; c < s.size(); ++c) csv += fmt::format(",{:.9g}", s[c]);
+    csv += fmt::format(",{:.9g}\n", f[0]);
+    if (!s.allFinite() || s.cwiseAbs().maxCoeff() > p.blowup || step == p.n_eval) break;
+    one.integrate(f.data());
+  }
+  return csv;
+}
 
 int run_eval(const EvalFlags& f, const CLI::App& app) {
   use_threads(1);
@@ -71,7 +94,13 @@ int run_eval(const EvalFlags& f, const CLI::App& app) {
   p.required = f.required;
   if (p.required > p.n_test) throw UserError(fmt::format("--required ({}) exceeds --tests ({})", p.required, p.n_test));
   p.test_error = policy_test_error(loaded.meta, f.test_error, app);  // after the input checks: bad input stays one line
-  const EvalResult r = evaluate(model, controller, p, f.seed);
+  const Eigen::MatrixXd starts = test_initial_states(model, p, f.seed);
+  if (!f.trace.empty()) {
+    if (f.trace_test < 1 || f.trace_test > p.n_test)
+      throw UserError(fmt::format("--trace-test must be in 1..{} (the number of tests), got {}", p.n_test, f.trace_test));
+    write_file_atomic(f.trace, trace_csv(model, controller, starts.row(f.trace_test - 1), p));
+  }
+  const EvalResult r = evaluate_from(model, controller, p, starts);
   if (f.json) {
     nlohmann::json errors = nlohmann::json::array();
     for (double e : r.errors) errors.push_back(std::isfinite(e) ? nlohmann::json(e) : nlohmann::json(nullptr));
@@ -114,6 +143,10 @@ void add_eval(CLI::App& root, Runner& run) {
                 "run the TorchScript module even for nlinkrl policy files (slower; for checks)");
   app->add_option("--dump-actions", f->dump_actions, "write states and forces of a fixed batch as CSV");
   app->add_option("--dump-count", f->dump_count, "states in the --dump-actions batch")->capture_default_str();
+  app->add_option("--trace", f->trace, "write the trajectory of test --trace-test as CSV (t, state, force per step)");
+  app->add_option("--trace-test", f->trace_test, "the test --trace writes, 1..tests (as numbered in the table)")
+      ->needs(app->get_option("--trace"));
+  app->get_option("--trace")->needs(app->get_option("--trace-test"));
   app->callback([f, app, &run] { run = [f, app] { return run_eval(*f, *app); }; });
 }
 
