@@ -169,6 +169,59 @@ TEST_CASE("eval.confirm_hard_starts: a pass stops the run only if it also holds 
   CHECK_THROWS_WITH(c.validate(), Catch::Contains("eval.confirm_hard_starts needs run.hard_starts > 0"));
 }
 
+// eval.confirm_x_init: 2 links, seed 1 passes its first evaluation at 61 440 timesteps (the
+// case of eval.confirm_sets in test_train.cpp); its policy passes confirmation set 0 drawn from
+// the tests' box but not the same set drawn from a box three times as wide (the guards below
+// re-check both from the policy file). So only the wide set rejects the pass, and its failed
+// starts, not the narrow set's, must enter the pool.
+TEST_CASE("eval.confirm_x_init: the confirmation sets draw from their own box, and their failed starts enter the pool",
+          "[hard_starts][train][confirm]") {
+  use_threads(1);
+  TrainConfig c = TrainConfig::defaults(2);
+  c.seed = 1;
+  c.eval.reeval_sets = 0;
+  const std::string plain_dir = hard_fresh_dir("box-plain"), dir = hard_fresh_dir("box-wide");
+  const TrainSummary plain = train(c, plain_dir, false, {true});
+  REQUIRE(plain.success);
+  const int passed_at = plain.evaluations - 1;
+
+  const auto loaded = load_policy(plain_dir + "/policy.pt");
+  TorchScriptController controller(loaded.module);
+  const PendulumModel model = model_from_meta(loaded.meta);
+  const EvalProtocol narrow = EvalProtocol::of(model);
+  EvalProtocol wide = narrow;
+  wide.x_init = 3 * narrow.x_init;
+  const std::uint64_t set0 = confirm_seed(c.seed, passed_at, 0);
+  REQUIRE(evaluate(model, controller, narrow, set0).pass);
+  const Eigen::MatrixXd wide_starts = test_initial_states(model, wide, set0);
+  REQUIRE_FALSE(evaluate_from(model, controller, wide, wide_starts).pass);
+  CHECK(wide_starts.cwiseAbs().maxCoeff() > narrow.x_init);  // the box is the wide one
+  CHECK(wide_starts.cwiseAbs().maxCoeff() <= wide.x_init);
+
+  c.eval.confirm_sets = 1;
+  c.eval.confirm_x_init = wide.x_init;
+  c.hard_starts = 1e-12;  // a pool is kept, but (practically) never replayed: training is unchanged
+  c.max_steps = plain.timesteps;  // end at the pass the wide set rejects
+  const TrainSummary widened = train(c, dir, false, {true});
+  CHECK_FALSE(widened.success);
+  const auto a = test::progress_cells(plain_dir), b = test::progress_cells(dir);
+  REQUIRE(a.size() == b.size());
+  CHECK(std::equal(a.begin(), a.end() - 1, b.begin()));
+  CHECK(b.back().at(14) == "0");  // that rollout's evaluation is recorded as failed
+
+  const auto pool = last_hard_resume_state(dir).at("hard_starts").at("pool").get<std::vector<double>>();
+  const int D = model.state_dim();
+  bool from_wide_set = false;
+  for (std::size_t r = 0; r < pool.size() / D; ++r) from_wide_set = from_wide_set || is_test_start_row(pool, r, D, wide_starts);
+  CHECK(from_wide_set);
+
+  c.eval.confirm_x_init = -0.1;
+  CHECK_THROWS_WITH(c.validate(), Catch::Contains("eval.confirm_x_init must be in 0..10 (0: the task's x_init), got -0.1"));
+  c.eval.confirm_x_init = 0.1;
+  c.eval.confirm_sets = 0;
+  CHECK_THROWS_WITH(c.validate(), Catch::Contains("eval.confirm_x_init applies only with eval.confirm_sets > 0"));
+}
+
 TEST_CASE("run.hard_starts is checked", "[hard_starts][config]") {
   TrainConfig c = TrainConfig::defaults(1);
   c.hard_starts = 1.5;

@@ -22,7 +22,7 @@ struct TrainFlags {
   int eval_every = 1, confirm_sets = 0;
   long max_steps = 0;
   int copies = 1, threads = 1, attempts = 1;
-  double train_x_init = 0, hard_starts = 0;
+  double train_x_init = 0, hard_starts = 0, confirm_x_init = 0;
   CurriculumConfig cl;
   bool quiet = false;
 };
@@ -94,6 +94,7 @@ void apply_flags(TrainConfig& c, const TrainFlags& f, const CLI::App& app) {
   if (given("--eval-trigger")) c.eval.trigger = f.eval_trigger;
   if (given("--eval-every")) c.eval.trigger_every = f.eval_every;
   if (given("--confirm-sets")) c.eval.confirm_sets = f.confirm_sets;
+  if (given("--confirm-x-init")) c.eval.confirm_x_init = f.confirm_x_init;
   if (given("--confirm-hard-starts")) c.eval.confirm_hard_starts = f.confirm_hard_starts == "on";
   CurriculumConfig& cl = c.curriculum;
   if (given("--cl-values")) cl.values = f.cl.values;
@@ -155,7 +156,7 @@ void add_train(CLI::App& root, Runner& run) {
   app->add_option("--train-x-init", f->train_x_init,
                   "training episodes start uniform in +-this (0: the task's x_init, as the tests; default)");
   add_test_error_option(*app, f->test_error, "(default: the config's, else positions)");
-  app->add_option("--preset", f->preset, "presets/NAME.toml under the config file and flags (paper: the default; robust; robust_round2; robust_2link; robust_4link)");
+  app->add_option("--preset", f->preset, "presets/NAME.toml under the config file and flags (paper: the default; robust; robust_round2; robust_round3; robust_2link; robust_4link)");
   app->add_option("--config", f->config_file, "TOML file with any value of DESIGN's tables (over --preset; flags override it)")
       ->check(CLI::ExistingFile);
   app->add_option("--normalize-obs", f->normalize_obs,
@@ -174,6 +175,8 @@ void add_train(CLI::App& root, Runner& run) {
   app->add_option("--confirm-sets", f->confirm_sets,
                   "a passed evaluation stops the run only if it also passes this many sets of fresh "
                   "initial states (0: the paper, default)");
+  app->add_option("--confirm-x-init", f->confirm_x_init,
+                  "the confirmation sets' initial states are uniform in +-this (0: the task's x_init, default)");
   app->add_option("--confirm-hard-starts", f->confirm_hard_starts,
                   "on: a passed evaluation stops the run only if it also passes every state of the "
                   "--hard-starts pool; off (default)")

@@ -72,6 +72,7 @@ std::vector<Field> fields(TrainConfig& c) {
       {"eval", "reeval_sets", &c.eval.reeval_sets},
       {"eval", "confirm_sets", &c.eval.confirm_sets},
       {"eval", "confirm_hard_starts", &c.eval.confirm_hard_starts},
+      {"eval", "confirm_x_init", &c.eval.confirm_x_init},
       {"eval", "trigger", &c.eval.trigger},
       {"eval", "trigger_every", &c.eval.trigger_every},
       {"curriculum", "values", &c.curriculum.values},
@@ -303,6 +304,10 @@ void TrainConfig::validate() const {
           fmt::format("eval.reeval_sets must be in 0..1000, got {}", eval.reeval_sets));
   require(eval.confirm_sets >= 0 && eval.confirm_sets <= 100,
           fmt::format("eval.confirm_sets must be in 0..100, got {}", eval.confirm_sets));
+  require(std::isfinite(eval.confirm_x_init) && eval.confirm_x_init >= 0 && eval.confirm_x_init <= 10,
+          fmt::format("eval.confirm_x_init must be in 0..10 (0: the task's x_init), got {}", eval.confirm_x_init));
+  require(eval.confirm_x_init == 0 || eval.confirm_sets > 0,
+          "eval.confirm_x_init applies only with eval.confirm_sets > 0 (the sets it draws)");
   test_error();  // positions or state
   require(eval.trigger == "gate" || eval.trigger == "every",
           fmt::format("eval.trigger must be gate or every, got '{}'", eval.trigger));

@@ -17,7 +17,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-
 bool has_checkpoint(const std::string& dir) {
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(dir + "/checkpoints", ec))
@@ -69,9 +68,9 @@ TrainSummary train_attempts(const TrainConfig& config, const std::string& run_di
   if (resume) {
     if (const auto done = finished_attempt(run_dir); done && done->success)
       throw UserError(fmt::format("the run in '{}' already succeeded", run_dir));
-  }
-  if (!resume)  // a new run: attempts of an earlier one in this directory would be mistaken for its own
+  } else {  // a new run: attempts of an earlier one in this directory would be mistaken for its own
     for (int a = 1; fs::exists(attempt_dir(run_dir, a)); ++a) fs::remove_all(attempt_dir(run_dir, a));
+  }
   write_file_atomic(run_dir + "/config.toml", config.to_toml());
   std::vector<TrainSummary> tries;
   for (int a = 1; a <= config.attempts; ++a) {

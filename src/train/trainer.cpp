@@ -312,11 +312,10 @@ class TrainingRun {
     }
   }
 
-  // run.hard_starts: the failed tests of an evaluation (from the test states of its seed) into
-  // the pool. A test stopped early by a failure elsewhere is not known to fail: it is left out.
-  void remember_failed_starts(const EvalResult& r, std::uint64_t seed) {
+  // run.hard_starts: the initial states of an evaluation's failed tests into the pool. A test
+  // stopped early by a failure elsewhere is not known to fail: it is left out.
+  void remember_failed_starts(const EvalResult& r, const Eigen::MatrixXd& starts) {
     if (config_.hard_starts <= 0 || r.pass) return;
-    const Eigen::MatrixXd starts = test_initial_states(model_, protocol_, seed);
     for (int t = 0; t < r.tests; ++t) {
       const double e = r.errors[t];
       if (std::isnan(e) || e < protocol_.max_test_error) continue;
@@ -358,14 +357,20 @@ class TrainingRun {
     gate.stop_early = true;  // the run only needs to know whether it passes
     const auto t_eval = std::chrono::steady_clock::now();
     const int i = loop_.evaluations++;
-    last_eval_ = evaluate(model_, live_, gate, eval_seed(config_.seed, i));
-    remember_failed_starts(last_eval_, eval_seed(config_.seed, i));
+    const Eigen::MatrixXd starts = test_initial_states(model_, gate, eval_seed(config_.seed, i));
+    last_eval_ = evaluate_from(model_, live_, gate, starts);
+    remember_failed_starts(last_eval_, starts);
     confirm_failed_ = 0;
-    // eval.confirm_sets: a pass stands only if it holds on further fresh states; the first
-    // set that fails is the evaluation's result (what the row and summary report).
+    // eval.confirm_sets: a pass stands only if it holds on further fresh states (in the box
+    // of eval.confirm_x_init); the first set that fails is the evaluation's result (what the
+    // row and summary report).
+    EvalProtocol confirm_gate = gate;
+    if (config_.eval.confirm_x_init > 0) confirm_gate.x_init = config_.eval.confirm_x_init;
     for (int j = 0; last_eval_.pass && j < config_.eval.confirm_sets; ++j) {
-      EvalResult confirm = evaluate(model_, live_, gate, confirm_seed(config_.seed, i, j));
-      remember_failed_starts(confirm, confirm_seed(config_.seed, i, j));
+      const Eigen::MatrixXd confirm_starts =
+          test_initial_states(model_, confirm_gate, confirm_seed(config_.seed, i, j));
+      EvalResult confirm = evaluate_from(model_, live_, confirm_gate, confirm_starts);
+      remember_failed_starts(confirm, confirm_starts);
       if (!confirm.pass) {
         last_eval_ = std::move(confirm);
         confirm_failed_ = j + 1;

@@ -25,6 +25,10 @@ struct EvalConfig {
   // ... and every state of the run's hard-start pool (run.hard_starts): the states earlier
   // policies failed from, where a lucky pass is most likely to be caught.
   bool confirm_hard_starts = false;
+  // The confirmation sets' initial states are uniform in +-confirm_x_init (0: the task's
+  // x_init). A wider box is a safety margin: a policy that falls from a few starts in 1000 of
+  // the tests' box falls from many more just outside it, so the sets catch it more often.
+  double confirm_x_init = 0;
   // When to evaluate: "gate" (paper: reward > lambda_r and loss < lambda_l) or "every"
   // (reward > lambda_r, at most once per trigger_every rollouts; no loss condition).
   std::string trigger = "gate";
