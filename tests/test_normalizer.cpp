@@ -434,9 +434,8 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
   CHECK(robust.ppo.normalize_obs);
   CHECK(robust.eval.trigger == "every");
   CHECK(robust.eval.confirm_sets == 10);
-  CHECK(robust.attempts == 3);
   // The held-out sweeps run the preset's values (a sweep spec has no preset): they must not drift.
-  // Round 2's (kept as presets/robust_round2.toml) ran on 2 and 3 links, round 3's on 3.
+  // Round 2's (kept as presets/robust_round2.toml) ran on 2 and 3 links, rounds 3 and 4 on 3.
   const auto fixed_of = [](const std::string& spec) {
     std::ostringstream fixed;
     fixed << *toml::parse_file(spec)["fixed"].as_table();
@@ -449,10 +448,25 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
           TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_round2.toml"}, links).to_toml());
   }
   CHECK(robust.eval.confirm_hard_starts);
-  CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_round3_confirm_pool.toml").to_toml() ==
+  CHECK(robust.eval.confirm_x_init == 0.0625);
+  CHECK(robust.attempts == 4);
+  CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_round4_heldout.toml").to_toml() ==
         robust.to_toml());
-  {  // round 3 before the pool confirmation, as measured on seeds 4000-4099
-    TrainConfig before = robust;
+  {  // round 4's choice on seeds 1000-1039: 3 attempts there
+    TrainConfig chosen = robust;
+    chosen.attempts = 3;
+    CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_round4_box0625_seeds1000.toml").to_toml() ==
+          chosen.to_toml());
+  }
+  // Round 3, kept as presets/robust_round3.toml, as held out on 5000-5099 (with the pool
+  // confirmation) and on 4000-4099 (before it).
+  const TrainConfig round3 = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_round3.toml"}, 3);
+  CHECK(round3.eval.confirm_x_init == 0);
+  CHECK(round3.attempts == 3);
+  CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_round3_confirm_pool.toml").to_toml() ==
+        round3.to_toml());
+  {
+    TrainConfig before = round3;
     before.eval.confirm_hard_starts = false;
     CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_round3_heldout.toml").to_toml() ==
           before.to_toml());
