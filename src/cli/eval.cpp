@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "nlinkrl/env/pendulum_batch.hpp"
 #include "nlinkrl/eval/evaluator.hpp"
+#include "nlinkrl/eval/test_judge.hpp"
 #include "nlinkrl/io/policy_controller.hpp"
 #include "nlinkrl/io/policy_file.hpp"
 #include "nlinkrl/util/threads.hpp"
@@ -29,23 +30,26 @@ struct EvalFlags {
 };
 
 // One test's trajectory: time, state and force per step, from its initial state to n_eval
-// steps or the step it blew up (the rule of TestJudge), so a failure can be looked at.
+// steps or the step it blew up (judged by TestJudge, as the evaluation does), so a failure
+// can be looked at.
 std::string trace_csv(const PendulumModel& model, Controller& controller, const Eigen::RowVectorXd& start,
                       const EvalProtocol& p) {
   PendulumBatch one(model, 1);
   one.states().row(0) = start;
+  const TestJudge judge(p, model.state_dim());
+  TestRecord record;
   std::string csv = "t";
   for (const auto& n : model.state_names()) csv += "," + n;
   csv += ",force\n";
   Eigen::VectorXd f(1);
-  for (int step = 0; step <= p.n_eval; ++step) {
-    const auto s = one.states().row(0);
+  for (int step = 0;; ++step) {
     controller.forces(one.states(), f);
     csv += fmt::format("{:.2f}", step * model.dt());
-    for (int c = 0; c < s.size(); ++c) csv += fmt::format(",{:.9g}", s[c]);
+    for (int c = 0; c < one.states().cols(); ++c) csv += fmt::format(",{:.9g}", one.states()(0, c));
     csv += fmt::format(",{:.9g}\n", f[0]);
-    if (!s.allFinite() || s.cwiseAbs().maxCoeff() > p.blowup || step == p.n_eval) break;
+    if (step == p.n_eval || record.blew_up) break;
     one.integrate(f.data());
+    judge.judge(one.states(), 0, record);
   }
   return csv;
 }
