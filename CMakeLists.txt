@@ -132,6 +132,11 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   endif()
 endif()
 set_source_files_properties(src/util/fixed_dense.cpp PROPERTIES COMPILE_OPTIONS "${NLINKRL_KERNEL_OPTIONS}")
+# The dynamics' four-lane (AVX2) entry point takes 32-byte vectors in functions that are all
+# inlined into it; GCC's note that such an argument would be passed differently without AVX
+# concerns a call that never exists (its own file, so the flag leaves no other file's warnings).
+set_source_files_properties(src/env/chain_dynamics.cpp PROPERTIES COMPILE_OPTIONS "-Wno-psabi"
+                            SKIP_UNITY_BUILD_INCLUSION ON)
 # Adam's element-wise loop vectorises only if sqrt need not set errno (its argument is never
 # negative); the SIMD square root and division round as the scalar ones do. (Its own flags
 # make the precompiled header unusable for it.)

@@ -384,5 +384,5 @@ TEST_CASE("an unknown command is named, with the nearest one; --version says wha
   const auto bad = nlinkrl::test::run_cli("train --links 1 --max-steps 100", true, "NLINKRL_KERNELS=avx9");
   CHECK(bad.code == 2);
   CHECK(lines(bad.out) == 1);
-  CHECK_THAT(bad.out, Catch::Contains("NLINKRL_KERNELS must be sse2, avx2 or auto, got 'avx9'"));
+  CHECK_THAT(bad.out, Catch::Contains("NLINKRL_KERNELS must be sse2, avx2, avx512 or auto, got 'avx9'"));
 }

@@ -89,7 +89,7 @@ TEST_CASE("the same training on every BLAS kernel, ATen dispatch and libm varian
   std::filesystem::remove_all(base);
 }
 
-TEST_CASE("the same training with the SSE2 and the AVX2 kernels", "[determinism][train]") {
+TEST_CASE("the same training with the SSE2 and the AVX2 kernels (and AVX-512 where the CPU has it)", "[determinism][train]") {
   // The two widths of util/fixed_dense compute the same sums lane for lane. Trainings that take
   // every path: 3 links with the robust preset (8 inputs: the direct path; normalised
   // observations, evaluations), 2 links discrete with a 3 x 24 ReLU actor (6 inputs: the padded
@@ -103,18 +103,24 @@ TEST_CASE("the same training with the SSE2 and the AVX2 kernels", "[determinism]
   for (const std::string& args : std::vector<std::string>{"--links 3 --seed 4 --preset robust_round2 --max-steps 12288",
                                  "--links 2 --seed 1 --action discrete --max-steps 6144 --config " + base + "/relu.toml"}) {
     INFO(args);
-    std::string progress[2], policy[2];
-    for (int w = 0; w < 2; ++w) {
+    // AVX-512 (where the CPU has it) also runs the evaluations' dynamics eight copies at a time.
+    const char* const widths[] = {"sse2", "avx2", "avx512"};
+    const int n_widths = cpu_has("avx512f") ? 3 : 2;
+    std::string progress[3], policy[3];
+    for (int w = 0; w < n_widths; ++w) {
       const std::string dir = base + "/w" + std::to_string(w);
-      REQUIRE(train(w == 0 ? "NLINKRL_KERNELS=sse2" : "NLINKRL_KERNELS=avx2", args, dir) == 0);
+      REQUIRE(train(std::string("NLINKRL_KERNELS=") + widths[w], args, dir) == 0);
       progress[w] = progress_without_times(dir + "/progress.csv");
       policy[w] = slurp(dir + "/policy.pt");
       REQUIRE(progress[w].size() > 200);  // guard: a real run with several rollouts
       REQUIRE(policy[w].size() > 1000);
       std::filesystem::remove_all(dir);
     }
-    CHECK(progress[0] == progress[1]);
-    CHECK(policy[0] == policy[1]);
+    for (int w = 1; w < n_widths; ++w) {
+      INFO(widths[w] << " against sse2");
+      CHECK(progress[w] == progress[0]);
+      CHECK(policy[w] == policy[0]);
+    }
   }
   std::filesystem::remove_all(base);
 }

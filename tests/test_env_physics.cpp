@@ -1,12 +1,15 @@
 // Physics of the environment checked against independent facts: conservation of energy,
 // the closed-form eigenvalue of the linearised 1-link system, geometry, a finer integration.
+#include <algorithm>
 #include <cmath>
 #include <random>
 
 #include <Eigen/Core>
 #include <catch2/catch.hpp>
 
+#include "nlinkrl/env/chain_dynamics.hpp"
 #include "nlinkrl/env/pendulum_batch.hpp"
+#include "nlinkrl/util/fixed_dense.hpp"
 #include "batch_rows.hpp"
 #include "nlinkrl/util/eigenvalues.hpp"
 
@@ -140,6 +143,54 @@ TEST_CASE("a batch of K copies equals K single runs bit for bit", "[env]") {
     for (int k = 0; k < K; ++k) {
       CHECK(state_row(batch, k) == state_row(singles[k], 0));
       CHECK(batch.rewards()[k] == singles[k].rewards()[0]);
+    }
+  }
+}
+
+TEST_CASE("the dynamics give the same bits at every vector width", "[env][physics]") {
+  // Two, four and eight copies per register (SSE2, AVX2, AVX-512F): element-wise IEEE
+  // arithmetic, so every width must give the scalar expression's bits. 13 copies: whole blocks
+  // and a partial one at every width; angles beyond the fast sin/cos range take libm.
+  std::vector<fixed::Kernels> widths;
+  for (fixed::Kernels k : {fixed::Kernels::kSse2, fixed::Kernels::kAvx2, fixed::Kernels::kAvx512}) {
+    if (fixed::kernels_available(k)) widths.push_back(k);
+    else WARN("this CPU has no " << fixed::kernels_name(k) << ": that width is not compared here");
+  }
+  const fixed::Kernels before = fixed::kernels();
+  const int K = 13;
+  for (int links : {1, 2, 3, 4, 5}) {
+    for (bool torques : {false, true}) {
+      ModelOptions o = options(links, 1);
+      if (torques) o.friction = 0.05;
+      const PendulumModel model(o);
+      const int d = model.state_dim();
+      std::mt19937_64 rng(100 + links);
+      std::uniform_real_distribution<double> u(-2.0, 2.0);
+      std::vector<double> state(static_cast<size_t>(K) * d), force(K), k_sd(links + 1), d_sd(links + 1);
+      for (double& v : state) v = u(rng);
+      for (double& v : force) v = 20 * u(rng);
+      for (int j = 0; j <= links; ++j) k_sd[j] = 10 + 5 * j, d_sd[j] = 0.5 + j;
+      state[static_cast<size_t>(1) * K + 4] = 1e6;  // copy 4's first angle: libm's sin and cos
+      const SpringDamperView springs{k_sd.data(), d_sd.data()};
+      std::vector<std::vector<double>> derivs;
+      std::vector<int> lanes;
+      for (fixed::Kernels k : widths) {
+        fixed::use_kernels(k);
+        ChainDynamics dynamics(model, K);
+        std::vector<double> deriv(state.size(), -1.0);
+        dynamics.derivative(state.data(), force.data(), torques ? &springs : nullptr, deriv.data());
+        derivs.push_back(deriv);
+        lanes.push_back(dynamics.lanes());
+      }
+      fixed::use_kernels(before);
+      INFO("links " << links << (torques ? ", springs and friction" : ""));
+      for (size_t w = 1; w < derivs.size(); ++w) {
+        CHECK(lanes[w] > lanes[w - 1]);  // guard: each width really runs at its own lane count
+        CHECK(derivs[w] == derivs[0]);
+      }
+      // guard: a real derivative (accelerations written, none left at the fill value)
+      CHECK(std::count(derivs[0].begin(), derivs[0].end(), -1.0) == 0);
+      CHECK(derivs[0][static_cast<size_t>(links + 1) * K] != 0.0);
     }
   }
 }

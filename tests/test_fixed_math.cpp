@@ -243,10 +243,13 @@ TEST_CASE("the layers' tanh gives the scalar fixed::tanh's bits at every width",
 TEST_CASE("the kernel widths: NLINKRL_KERNELS and use_kernels", "[fixed_math][dense]") {
   CHECK(fixed::kernels_available(fixed::Kernels::kSse2));
   CHECK(std::string(fixed::kernels_name(fixed::Kernels::kAvx2)) == "avx2");
+  CHECK(std::string(fixed::kernels_name(fixed::Kernels::kAvx512)) == "avx512");
   const KernelsFor width(fixed::Kernels::kSse2);
   CHECK(fixed::kernels() == fixed::Kernels::kSse2);
   if (!fixed::kernels_available(fixed::Kernels::kAvx2))
     CHECK_THROWS_WITH(fixed::use_kernels(fixed::Kernels::kAvx2), Catch::Contains("no avx2"));
+  if (!fixed::kernels_available(fixed::Kernels::kAvx512))
+    CHECK_THROWS_WITH(fixed::use_kernels(fixed::Kernels::kAvx512), Catch::Contains("no avx512"));
 }
 
 TEST_CASE("the backward kernels match a double-precision reference", "[fixed_math][dense]") {

@@ -101,7 +101,7 @@ int run_bench(const std::string& part, const BenchOptions& o) {
   benchmark::Initialize(&argc, argv.data());
   JsonLinesReporter reporter(o.json);
   if (!o.json)
-    fmt::print("dense layers: {} kernels (NLINKRL_KERNELS=sse2 or avx2 chooses)\n", fixed::kernels_name(fixed::kernels()));
+    fmt::print("kernels: {} (NLINKRL_KERNELS=sse2, avx2 or avx512 chooses)\n", fixed::kernels_name(fixed::kernels()));
   const size_t ran = benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
   if (ran == 0) throw UserError(fmt::format("no benchmark matches --filter '{}'", o.filter));

@@ -5,66 +5,86 @@
 #include <cstring>
 #include <type_traits>
 
+#include "nlinkrl/util/fixed_dense.hpp"
 #include "nlinkrl/util/fixed_math.hpp"
 
 namespace nlinkrl {
 namespace {
 
-// kLanes copies side by side in one vector register (GCC/Clang vector extension). Every
-// operation is element-wise IEEE arithmetic, so each lane rounds exactly like the scalar
-// expression would (the core library is built with -ffp-contract=off: no fused multiply-add).
-constexpr int kLanes = 2;
-typedef double Lanes __attribute__((vector_size(kLanes * sizeof(double))));
-typedef long long LaneBits __attribute__((vector_size(kLanes * sizeof(double))));  // their bits
+// L copies side by side in one vector register (GCC/Clang vector extension): two with SSE2
+// (every x86-64 CPU), four with AVX2 or eight with AVX-512F where the CPU has them and the
+// batch is wide enough (lanes_for). Every operation is element-wise IEEE arithmetic, so each
+// lane rounds exactly like the scalar expression would, whatever the width (the core library
+// is built with -ffp-contract=off: no fused multiply-add even where the target has FMA).
+constexpr int kMaxLanes = 8;  // scratch rows and lane constants are laid out for the widest
+template <int L>
+struct LaneTypes {
+  typedef double Lanes __attribute__((vector_size(L * sizeof(double))));
+  typedef long long Bits __attribute__((vector_size(L * sizeof(double))));  // their bits
+};
+template <class V>
+constexpr int lanes_of = static_cast<int>(sizeof(V) / sizeof(double));
 
 constexpr long long kAbsMask = 0x7fffffffffffffff;  // all bits but the sign
 
 // sin and cos of every lane: util/fixed_math.hpp's kernel, the same bits in every lane and on
 // every machine; outside its range (or not finite) the caller falls back to libm.
 using fixed::kSinCosRange;
-inline void sincos_lanes(Lanes x, Lanes& sin_x, Lanes& cos_x) {
-  fixed::sincos_reduced<Lanes, LaneBits>(x, sin_x, cos_x);
+template <class Lanes, class Bits>
+[[gnu::always_inline]] inline void sincos_lanes(Lanes x, Lanes& sin_x, Lanes& cos_x) {
+  fixed::sincos_reduced<Lanes, Bits>(x, sin_x, cos_x);
 }
 
 template <typename V>
-inline V splat(double x) {
+[[gnu::always_inline]] inline V splat(double x) {
   if constexpr (std::is_same_v<V, double>) {
     return x;
   } else {
     V v;
-    for (int i = 0; i < kLanes; ++i) v[i] = x;
+    for (int i = 0; i < lanes_of<V>; ++i) v[i] = x;
     return v;
   }
 }
 
 // The values of copies k..k+n-1 (n <= lanes of V); lanes beyond n are zero.
 template <typename V>
-inline V load(const double* p, int n) {
+[[gnu::always_inline]] inline V load(const double* p, int n) {
   if constexpr (std::is_same_v<V, double>) {
     return *p;
   } else {
     V v{};
-    if (n == kLanes) std::memcpy(&v, p, sizeof v);
+    if (n == lanes_of<V>) std::memcpy(&v, p, sizeof v);
     else for (int i = 0; i < n; ++i) v[i] = p[i];
     return v;
   }
 }
 
 template <typename V>
-inline void store(double* p, V v, int n) {
+[[gnu::always_inline]] inline void store(double* p, V v, int n) {
   if constexpr (std::is_same_v<V, double>) {
     *p = v;
   } else {
-    if (n == kLanes) std::memcpy(p, &v, sizeof v);
+    if (n == lanes_of<V>) std::memcpy(p, &v, sizeof v);
     else for (int i = 0; i < n; ++i) p[i] = v[i];
   }
+}
+
+// Copies per register: the widest the kernels allow that the batch fills more than half of.
+int lanes_for(int copies) {
+#if NLINKRL_HAVE_AVX2_KERNELS
+  const fixed::Kernels k = fixed::kernels();
+  if (copies >= 5 && k == fixed::Kernels::kAvx512) return 8;
+  if (copies >= 3 && k != fixed::Kernels::kSse2) return 4;
+#endif
+  (void)copies;
+  return 2;
 }
 
 }  // namespace
 
 ChainDynamics::ChainDynamics(const PendulumModel& model, int copies)
     : model_(model), n_(model.links()), k_(copies),
-      padded_((copies + kLanes - 1) / kLanes * kLanes) {
+      padded_((copies + kMaxLanes - 1) / kMaxLanes * kMaxLanes), lanes_(lanes_for(copies)) {
   // Padding lanes hold the angle 0 (and no friction) forever: finite, never read back.
   const size_t nk = static_cast<size_t>(n_) * padded_;
   sin_.assign(nk, 0.0);
@@ -72,8 +92,8 @@ ChainDynamics::ChainDynamics(const PendulumModel& model, int copies)
   sign_.assign(nk, 0.0);
   // Model constants, each repeated once per vector lane: a_p (negated), g a_p, then b_pl.
   const int n = n_;
-  lane_consts_.assign(static_cast<size_t>(2 * n + n * n) * kLanes, 0.0);
-  auto put = [&](int i, double v) { for (int l = 0; l < kLanes; ++l) lane_consts_[i * kLanes + l] = v; };
+  lane_consts_.assign(static_cast<size_t>(2 * n + n * n) * kMaxLanes, 0.0);
+  auto put = [&](int i, double v) { for (int l = 0; l < kMaxLanes; ++l) lane_consts_[i * kMaxLanes + l] = v; };
   for (int p = 0; p < n; ++p) {
     put(p, -model_.a()[p]);
     put(n + p, model_.gravity() * model_.a()[p]);
@@ -85,19 +105,43 @@ void ChainDynamics::derivative(const double* state, const double* force,
                                const SpringDamperView* springs, double* deriv) {
   if (springs != nullptr && springs->stiffness == nullptr && springs->damping == nullptr)
     springs = nullptr;
+#if NLINKRL_HAVE_AVX2_KERNELS
+  if (lanes_ == 8) return derivative_avx512(state, force, springs, deriv);
+  if (lanes_ == 4) return derivative_avx2(state, force, springs, deriv);
+#endif
+  derivative_at<2>(state, force, springs, deriv);
+}
+
+#if NLINKRL_HAVE_AVX2_KERNELS
+[[gnu::target("avx2")]] void ChainDynamics::derivative_avx2(const double* state, const double* force,
+                                                           const SpringDamperView* springs, double* deriv) {
+  derivative_at<4>(state, force, springs, deriv);
+}
+[[gnu::target("avx512f")]] void ChainDynamics::derivative_avx512(const double* state, const double* force,
+                                                                 const SpringDamperView* springs, double* deriv) {
+  derivative_at<8>(state, force, springs, deriv);
+}
+#endif
+
+template <int L>
+[[gnu::always_inline]] inline void ChainDynamics::derivative_at(const double* state, const double* force,
+                                                                const SpringDamperView* springs, double* deriv) {
   // Fixed sizes let the compiler unroll the per-copy algebra completely.
   switch (n_) {
-    case 1: derivative_impl<1>(state, force, springs, deriv); break;
-    case 2: derivative_impl<2>(state, force, springs, deriv); break;
-    case 3: derivative_impl<3>(state, force, springs, deriv); break;
-    case 4: derivative_impl<4>(state, force, springs, deriv); break;
-    default: derivative_impl<0>(state, force, springs, deriv); break;
+    case 1: derivative_impl<1, L>(state, force, springs, deriv); break;
+    case 2: derivative_impl<2, L>(state, force, springs, deriv); break;
+    case 3: derivative_impl<3, L>(state, force, springs, deriv); break;
+    case 4: derivative_impl<4, L>(state, force, springs, deriv); break;
+    default: derivative_impl<0, L>(state, force, springs, deriv); break;
   }
 }
 
-template <int NT>
-void ChainDynamics::derivative_impl(const double* state, const double* force,
-                                    const SpringDamperView* springs, double* deriv) {
+template <int NT, int L>
+[[gnu::always_inline]] inline void ChainDynamics::derivative_impl(const double* state, const double* force,
+                                                                  const SpringDamperView* springs, double* deriv) {
+  using Lanes = typename LaneTypes<L>::Lanes;
+  using LaneBits = typename LaneTypes<L>::Bits;
+  constexpr int kLanes = L;
   const int N = NT > 0 ? NT : n_;
   const int K = k_;
   const size_t P = static_cast<size_t>(padded_);  // row stride of the scratch arrays
@@ -119,7 +163,7 @@ void ChainDynamics::derivative_impl(const double* state, const double* force,
       theta += load<Lanes>(col(state, 1 + j) + k0, lanes);
       inside &= ((LaneBits)theta & kAbsMask) - range_bits;  // sign bit: |theta| < range
       Lanes s, c;
-      sincos_lanes(theta, s, c);
+      sincos_lanes<Lanes, LaneBits>(theta, s, c);
       store(sn + j * P + k0, s, kLanes);
       store(cs + j * P + k0, c, kLanes);
     }
@@ -165,11 +209,11 @@ void ChainDynamics::derivative_impl(const double* state, const double* force,
   auto run = [&](auto copies) __attribute__((always_inline)) {
     constexpr int KT = decltype(copies)::value;
     if (springs != nullptr) {
-      if (friction) accelerations<NT, true, true, KT>(state, force, springs, deriv);
-      else accelerations<NT, true, false, KT>(state, force, springs, deriv);
+      if (friction) accelerations<NT, true, true, KT, L>(state, force, springs, deriv);
+      else accelerations<NT, true, false, KT, L>(state, force, springs, deriv);
     } else {
-      if (friction) accelerations<NT, false, true, KT>(state, force, nullptr, deriv);
-      else accelerations<NT, false, false, KT>(state, force, nullptr, deriv);
+      if (friction) accelerations<NT, false, true, KT, L>(state, force, nullptr, deriv);
+      else accelerations<NT, false, false, KT, L>(state, force, nullptr, deriv);
     }
   };
   if (K == 1) run(std::integral_constant<int, 1>{});
@@ -180,18 +224,19 @@ void ChainDynamics::derivative_impl(const double* state, const double* force,
 // and the LDL^T solve of one block of lanes are one computation over the same locals, kept in
 // one body so the compiler unrolls and vectorises it whole for N <= 4 (the hot path of every
 // step; `nlinkrl bench env` times it).
-template <int NT, bool kSprings, bool kFriction, int KT>
+template <int NT, bool kSprings, bool kFriction, int KT, int L>
 __attribute__((always_inline)) inline void ChainDynamics::accelerations(const double* state, const double* force,
                                   const SpringDamperView* springs, double* deriv) {
-  // Fixed N: blocks of kLanes copies, one per vector lane. Any other N: one copy at a time.
-  using V = std::conditional_t<(NT > 0), Lanes, double>;
+  // Fixed N: blocks of L copies, one per vector lane. Any other N: one copy at a time.
+  constexpr int kLanes = L;
+  using V = std::conditional_t<(NT > 0), typename LaneTypes<L>::Lanes, double>;
   constexpr int W = NT > 0 ? kLanes : 1;
   constexpr int kMaxN = NT > 0 ? NT : 64;
   constexpr int kMax = kMaxN + 1;
   const int N = NT > 0 ? NT : n_;
   const int n = N + 1;
   const int K = KT > 0 ? KT : k_;
-  const size_t P = KT == 1 ? kLanes : static_cast<size_t>(padded_);
+  const size_t P = KT == 1 ? kMaxLanes : static_cast<size_t>(padded_);
   auto col = [K](const double* p, int i) { return p + static_cast<size_t>(i) * K; };
   const double* sn = sin_.data();
   const double* cs = cos_.data();
@@ -203,9 +248,9 @@ __attribute__((always_inline)) inline void ChainDynamics::accelerations(const do
   // The others are read from lane_consts_ where they are used: memory operands, not registers
   // that would spill (the stores to deriv may alias them, so they are not hoisted either).
   const double* lc = lane_consts_.data();
-  auto m_a = [&](int p) { return load<V>(lc + p * kLanes, W); };
-  auto g_a = [&](int p) { return load<V>(lc + (N + p) * kLanes, W); };
-  auto b_v = [&](int p, int l) { return load<V>(lc + (2 * N + p * N + l) * kLanes, W); };
+  auto m_a = [&](int p) { return load<V>(lc + p * kMaxLanes, W); };
+  auto g_a = [&](int p) { return load<V>(lc + (N + p) * kMaxLanes, W); };
+  auto b_v = [&](int p, int l) { return load<V>(lc + (2 * N + p * N + l) * kMaxLanes, W); };
   constexpr bool kTorques = kSprings || kFriction;
   // The coefficients are read in place (no per-call copy); a kind not given reads zeros.
   static constexpr double kNoCoefficients[kMax] = {};

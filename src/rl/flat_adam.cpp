@@ -51,7 +51,7 @@ void FlatAdam::step(float* params, const float* grad) {
   const float bias2 = static_cast<float>(1.0 - fixed::pow(beta2_, static_cast<double>(t_)));
   const AdamStep a{beta1_, beta2_, lr_ / bias1, std::sqrt(bias2), eps_};
 #if NLINKRL_HAVE_AVX2_KERNELS
-  if (fixed::kernels() == fixed::Kernels::kAvx2) return adam_avx2(a, m_.size(), params, grad, m_.data(), v_.data());
+  if (fixed::kernels() != fixed::Kernels::kSse2) return adam_avx2(a, m_.size(), params, grad, m_.data(), v_.data());
 #endif
   adam_sse2(a, m_.size(), params, grad, m_.data(), v_.data());
 }

@@ -289,24 +289,31 @@ void tanh_sse2(float* v, std::size_t size) { tanh_at(v, size); }
 int resolve_kernels() {
   const char* env = std::getenv("NLINKRL_KERNELS");
   const std::string want = env ? env : "";
-  if (want.empty() || want == "auto") return static_cast<int>(kernels_available(Kernels::kAvx2) ? Kernels::kAvx2 : Kernels::kSse2);
-  for (Kernels k : {Kernels::kSse2, Kernels::kAvx2})
+  if (want.empty() || want == "auto") {
+    for (Kernels k : {Kernels::kAvx512, Kernels::kAvx2})
+      if (kernels_available(k)) return static_cast<int>(k);
+    return static_cast<int>(Kernels::kSse2);
+  }
+  for (Kernels k : {Kernels::kSse2, Kernels::kAvx2, Kernels::kAvx512})
     if (want == kernels_name(k)) {
       if (!kernels_available(k)) throw UserError(fmt::format("NLINKRL_KERNELS={}: this CPU has no {}", want, want));
       return static_cast<int>(k);
     }
-  throw UserError(fmt::format("NLINKRL_KERNELS must be sse2, avx2 or auto, got '{}'", want));
+  throw UserError(fmt::format("NLINKRL_KERNELS must be sse2, avx2, avx512 or auto, got '{}'", want));
 }
 
 std::atomic<int> g_kernels{-1};  // -1: not chosen yet
 
 }  // namespace
 
-const char* kernels_name(Kernels k) { return k == Kernels::kAvx2 ? "avx2" : "sse2"; }
+const char* kernels_name(Kernels k) {
+  return k == Kernels::kAvx512 ? "avx512" : k == Kernels::kAvx2 ? "avx2" : "sse2";
+}
 
 bool kernels_available(Kernels k) {
   if (k == Kernels::kSse2) return true;
 #if NLINKRL_HAVE_AVX2_KERNELS
+  if (k == Kernels::kAvx512) return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("avx512f");
   return __builtin_cpu_supports("avx2");
 #else
   return false;
@@ -330,7 +337,7 @@ void use_kernels(Kernels k) {
 namespace {
 bool avx2() {
 #if NLINKRL_HAVE_AVX2_KERNELS
-  return kernels() == Kernels::kAvx2;
+  return kernels() != Kernels::kSse2;  // avx512 uses these too
 #else
   return false;
 #endif

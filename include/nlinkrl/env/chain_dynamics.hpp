@@ -16,10 +16,12 @@
 // pivots are inverted once and multiplied); then phiddot_j = thetaddot_j - thetaddot_{j-1}.
 //
 // Layout: states and derivatives are K x (2N+2) column-major arrays, so every state
-// component is contiguous across copies. The work runs on blocks of two copies side by side
-// in one vector register (SSE2 on x86-64; the scratch rows are padded to whole blocks), every
-// lane with exactly the same element-wise IEEE operations (no contraction), so a copy's result
-// does not depend on its position in the batch or on K:
+// component is contiguous across copies. The work runs on blocks of copies side by side in one
+// vector register: two with SSE2 (x86-64's baseline), four with AVX2 (K >= 3) and eight with
+// AVX-512F (K >= 5) where fixed::kernels() allows (NLINKRL_KERNELS=sse2 keeps two); the scratch
+// rows are padded to blocks of eight. Every lane runs exactly the same element-wise IEEE operations (no
+// contraction), so a copy's result does not depend on its position in the batch, on K or on
+// the width:
 //   pass 1: sin and cos of the absolute angles with a vectorised Cody-Waite reduction and
 //           fdlibm's polynomials (within 0.8 ulp; libm for |theta| >= 2^16 or non-finite),
 //           into link-major scratch rows; the friction's sgn_eps, copy by copy;
@@ -34,6 +36,7 @@
 
 #include "nlinkrl/env/pendulum_model.hpp"
 #include "nlinkrl/env/spring_dampers.hpp"
+#include "nlinkrl/util/fixed_dense.hpp"  // NLINKRL_HAVE_AVX2_KERNELS
 
 namespace nlinkrl {
 
@@ -47,20 +50,34 @@ class ChainDynamics {
                   double* deriv);
 
   int copies() const { return k_; }
+  int lanes() const { return lanes_; }  // copies per vector register (2, 4 or 8; no value depends on it)
 
  private:
-  template <int NT>
-  void derivative_impl(const double* state, const double* force, const SpringDamperView* springs,
+  // L: copies per vector register (2: SSE2; 4: AVX2 and 8: AVX-512F, each in its entry's target).
+  // Every step below is inlined into its entry point (derivative or derivative_avx2), so it is
+  // compiled for that entry's instruction set.
+  template <int L>
+  [[gnu::always_inline]] void derivative_at(const double* state, const double* force, const SpringDamperView* springs,
+                     double* deriv);
+#if NLINKRL_HAVE_AVX2_KERNELS
+  [[gnu::target("avx2")]] void derivative_avx2(const double* state, const double* force,
+                                                const SpringDamperView* springs, double* deriv);
+  [[gnu::target("avx512f")]] void derivative_avx512(const double* state, const double* force,
+                                                    const SpringDamperView* springs, double* deriv);
+#endif
+  template <int NT, int L>
+  [[gnu::always_inline]] void derivative_impl(const double* state, const double* force, const SpringDamperView* springs,
                        double* deriv);
   // kSprings / kFriction: which joint torques exist (none: the unassisted, frictionless chain).
   // KT = 1: exactly one copy (the paper's setting), so every offset is a constant; 0: any K.
-  template <int NT, bool kSprings, bool kFriction, int KT>
-  void accelerations(const double* state, const double* force, const SpringDamperView* springs,
+  template <int NT, bool kSprings, bool kFriction, int KT, int L>
+  [[gnu::always_inline]] void accelerations(const double* state, const double* force, const SpringDamperView* springs,
                      double* deriv);
 
   const PendulumModel& model_;
   int n_, k_;
-  int padded_;                            // K rounded up to whole vector blocks
+  int padded_;                            // K rounded up to whole blocks of the widest vector
+  int lanes_;                             // copies per vector register: 2, 4 or 8
   std::vector<double> sin_, cos_, sign_;  // N x padded_ scratch (link-major); sign_: friction's sign(w)
   std::vector<double> lane_consts_;       // model constants, once per vector lane
 };

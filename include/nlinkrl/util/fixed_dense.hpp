@@ -22,10 +22,12 @@
 
 namespace nlinkrl::fixed {
 
-enum class Kernels { kSse2, kAvx2 };
-const char* kernels_name(Kernels k);  // "sse2", "avx2"
+// kAvx512 runs the dense layers' AVX2 kernels and the dynamics at eight lanes
+// (env/chain_dynamics): the widths are ordered, each implies the ones before it.
+enum class Kernels { kSse2, kAvx2, kAvx512 };
+const char* kernels_name(Kernels k);  // "sse2", "avx2", "avx512"
 bool kernels_available(Kernels k);    // does this CPU run them
-// The width in use: NLINKRL_KERNELS (sse2, avx2 or auto) if set, else the widest this CPU has.
+// The width in use: NLINKRL_KERNELS (sse2, avx2, avx512 or auto) if set, else the widest this CPU has.
 // A bad or unavailable NLINKRL_KERNELS is a UserError at the first call.
 Kernels kernels();
 void use_kernels(Kernels k);  // UserError if this CPU lacks them (tests compare the widths)

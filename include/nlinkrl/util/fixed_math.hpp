@@ -24,7 +24,7 @@ double cos(double x);
 
 // Bit casts that work for scalars and for GCC vector types alike.
 template <class To, class From>
-inline To bit_cast(const From& from) {
+[[gnu::always_inline]] inline To bit_cast(const From& from) {
   static_assert(sizeof(To) == sizeof(From), "bit_cast needs equal sizes");
   To to;
   std::memcpy(&to, &from, sizeof to);
@@ -36,7 +36,7 @@ inline To bit_cast(const From& from) {
 // outside that range (or not finite) the results are meaningless: callers check the range.
 constexpr double kSinCosRange = 65536.0;
 template <class V, class Bits>
-inline void sincos_reduced(V x, V& sin_x, V& cos_x) {
+[[gnu::always_inline]] inline void sincos_reduced(V x, V& sin_x, V& cos_x) {
   // x = q pi/2 + r with the integer q = round(2x/pi), |r| <= pi/4 (plus rounding): adding
   // 1.5 * 2^52 rounds to an integer and leaves q mod 4 in the low bits of the mantissa.
   constexpr double kShift = 6755399441055744.0;
