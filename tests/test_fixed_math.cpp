@@ -101,9 +101,9 @@ class KernelsFor {
   fixed::Kernels before_;
 };
 
-// Each width this CPU runs (SSE2 always; AVX2 where the CPU has it, said when it has not).
+// Each width this CPU runs (SSE2 always; AVX2 and AVX-512 where the CPU has them, said when not).
 fixed::Kernels kernel_width() {
-  const fixed::Kernels k = GENERATE(fixed::Kernels::kSse2, fixed::Kernels::kAvx2);
+  const fixed::Kernels k = GENERATE(fixed::Kernels::kSse2, fixed::Kernels::kAvx2, fixed::Kernels::kAvx512);
   if (!fixed::kernels_available(k)) WARN("this CPU has no " << fixed::kernels_name(k) << ": tested at SSE2 only");
   return fixed::kernels_available(k) ? k : fixed::Kernels::kSse2;
 }

@@ -21,15 +21,17 @@ namespace {
 // of the scalar loop it replaces, at either width.
 typedef float v4 __attribute__((vector_size(16)));
 typedef float v8 __attribute__((vector_size(32)));
+typedef float v16 __attribute__((vector_size(64)));
 template <class V>
 constexpr int kLanes = static_cast<int>(sizeof(V) / sizeof(float));
 
 // Every kernel below is a template over the vector type, inlined into its entry point, so the
-// SSE2 entry points and the AVX2 ones (compiled with target("avx2"), chosen at run time) are
-// the same source at two widths. always_inline: a kernel left out of line would be compiled
-// for the baseline whichever entry point called it.
+// SSE2 entry points, the AVX2 ones (compiled with target("avx2")) and the AVX-512 ones
+// (target("avx512f"); the forward's tile is its own, pairing two outputs per register), chosen
+// at run time, are the same sums at three widths. always_inline: a kernel left out of line
+// would be compiled for the baseline whichever entry point called it.
 #define NLINKRL_KERNEL [[gnu::always_inline]] inline
-// GCC warns that a v8 argument or result would be passed differently with and without AVX; no
+// GCC warns that a v8 or v16 argument would be passed differently with and without AVX; no
 // kernel is ever called as a function (all are inlined), so no such call exists.
 #pragma GCC diagnostic ignored "-Wpsabi"
 
@@ -49,7 +51,8 @@ template <class V>
 NLINKRL_KERNEL V splat(float s) {
   const V v = {s};
   if constexpr (kLanes<V> == 4) return __builtin_shufflevector(v, v, 0, 0, 0, 0);
-  else return __builtin_shufflevector(v, v, 0, 0, 0, 0, 0, 0, 0, 0);
+  else if constexpr (kLanes<V> == 8) return __builtin_shufflevector(v, v, 0, 0, 0, 0, 0, 0, 0, 0);
+  else return __builtin_shufflevector(v, v, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0);
 }
 
 // The eight partial sums p_0..p_7 of one output as 8 / L registers of L lanes (SSE: p_0..p_3,
@@ -71,6 +74,15 @@ NLINKRL_KERNEL v4 hadd(v4 a, v4 b) {
 }
 NLINKRL_KERNEL v8 hadd(v8 a, v8 b) {
   return __builtin_shufflevector(a, b, 0, 2, 8, 10, 4, 6, 12, 14) + __builtin_shufflevector(a, b, 1, 3, 9, 11, 5, 7, 13, 15);
+}
+
+// Eight outputs at once, each given as its eight partial sums in one register: lane o of the
+// result is combine() of output o, with its additions in combine()'s order. Per 128-bit half,
+// as AVX's hadd: q0 = [p0123 of outputs 0..3 | p4567 of outputs 0..3].
+NLINKRL_KERNEL v8 combine_eight(const v8* a) {
+  const v8 q0 = hadd(hadd(a[0], a[1]), hadd(a[2], a[3]));
+  const v8 q1 = hadd(hadd(a[4], a[5]), hadd(a[6], a[7]));
+  return __builtin_shufflevector(q0, q1, 0, 1, 2, 3, 8, 9, 10, 11) + __builtin_shufflevector(q0, q1, 4, 5, 6, 7, 12, 13, 14, 15);
 }
 
 // affine for the R x C outputs of rows i0.., columns j0.. (cols a multiple of 8): each as its
@@ -109,11 +121,7 @@ NLINKRL_KERNEL void affine_tile(const float* W, const float* b, int rows, int co
       // lane o: ((p0 + p1) + (p2 + p3)) from register 0, ((p4 + p5) + (p6 + p7)) from register 1.
       sum = hadd(hadd(a[0][0], a[0][1]), hadd(a[0][2], a[0][3])) + hadd(hadd(a[1][0], a[1][1]), hadd(a[1][2], a[1][3]));
     } else {
-      // Per 128-bit half, as AVX's hadd: q0 = [p0123 of outputs 0..3 | p4567 of outputs 0..3].
-      const V q0 = hadd(hadd(a[0][0], a[0][1]), hadd(a[0][2], a[0][3]));
-      const V q1 = hadd(hadd(a[0][4], a[0][5]), hadd(a[0][6], a[0][7]));
-      sum = __builtin_shufflevector(q0, q1, 0, 1, 2, 3, 8, 9, 10, 11) +
-            __builtin_shufflevector(q0, q1, 4, 5, 6, 7, 12, 13, 14, 15);
+      sum = combine_eight(a[0]);
     }
     store(out, load<V>(bias) + sum);
     for (int c = 0, o = 0; c < C; ++c)
@@ -137,6 +145,59 @@ NLINKRL_KERNEL void affine_tiles(const float* W, const float* b, int rows, int c
     int i = 0;
     for (; i + R <= rows; i += R) affine_tile<V, R, 1>(W, b, rows, cols, x, i, j, y);
     for (; i < rows; ++i) affine_tile<V, 1, 1>(W, b, rows, cols, x, i, j, y);
+  }
+}
+
+// The AVX-512 forward: one register holds the eight partial sums of two outputs, rows i and
+// i + 1 of one column (lanes 0-7 and 8-15), so each product is still one output's partial
+// sum p_l += W(i, k) x(k, j) in ascending k. R (even) x C outputs at a time, R C a multiple of 8.
+template <int R, int C>
+NLINKRL_KERNEL void affine_tile16(const float* W, const float* b, int rows, int cols, const float* x, int i0, int j0,
+                                  float* y) {
+  static_assert(R % 2 == 0 && (R * C) % 8 == 0, "pairs of rows, whole groups of eight outputs");
+  v16 acc[R / 2][C] = {};
+  for (int k = 0; k < cols; k += 8) {
+    v16 xv[C];
+    for (int c = 0; c < C; ++c) {
+      const v8 h = load<v8>(x + static_cast<std::size_t>(j0 + c) * cols + k);
+      xv[c] = __builtin_shufflevector(h, h, 0, 1, 2, 3, 4, 5, 6, 7, 0, 1, 2, 3, 4, 5, 6, 7);
+    }
+    for (int r = 0; r < R / 2; ++r) {
+      const v8 lo = load<v8>(W + static_cast<std::size_t>(i0 + 2 * r) * cols + k);
+      const v8 hi = load<v8>(W + static_cast<std::size_t>(i0 + 2 * r + 1) * cols + k);
+      const v16 wv = __builtin_shufflevector(lo, hi, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+      for (int c = 0; c < C; ++c) acc[r][c] += wv * xv[c];
+    }
+  }
+  // Output o = c R + r, its partial sums as one 8-lane register; combined eight at a time.
+  v8 a[R * C];
+  float bias[R * C], out[R * C];
+  for (int c = 0; c < C; ++c)
+    for (int r = 0; r < R; ++r) {
+      const v16 pair = acc[r / 2][c];
+      a[c * R + r] = r % 2 == 0 ? __builtin_shufflevector(pair, pair, 0, 1, 2, 3, 4, 5, 6, 7)
+                                : __builtin_shufflevector(pair, pair, 8, 9, 10, 11, 12, 13, 14, 15);
+      bias[c * R + r] = b[i0 + r];
+    }
+  for (int g = 0; g < R * C; g += 8) store(out + g, load<v8>(bias + g) + combine_eight(a + g));
+  for (int c = 0; c < C; ++c)
+    for (int r = 0; r < R; ++r) y[static_cast<std::size_t>(j0 + c) * rows + i0 + r] = out[c * R + r];
+}
+
+// R x C tiles where they fit; the rows and the column left over take the AVX2 tiles.
+template <int R, int C>
+NLINKRL_KERNEL void affine_tiles16(const float* W, const float* b, int rows, int cols, const float* x, int n,
+                                   float* y) {
+  int j = 0;
+  for (; j + C <= n; j += C) {
+    int i = 0;
+    for (; i + R <= rows; i += R) affine_tile16<R, C>(W, b, rows, cols, x, i, j, y);
+    for (; i < rows; ++i) affine_tile<v8, 1, C>(W, b, rows, cols, x, i, j, y);
+  }
+  for (; j < n; ++j) {
+    int i = 0;
+    for (; i + 8 <= rows; i += 8) affine_tile<v8, 8, 1>(W, b, rows, cols, x, i, j, y);
+    for (; i < rows; ++i) affine_tile<v8, 1, 1>(W, b, rows, cols, x, i, j, y);
   }
 }
 
@@ -169,8 +230,10 @@ NLINKRL_KERNEL void add_outer_rows(const float* d, int rows, const float* x, int
   constexpr int L = kLanes<V>;
   int k = 0;
   for (; k + 2 * L <= cols; k += 2 * L) add_outer_tile<V, R, 2>(d, rows, x, cols, n, dW, i0, k);
-  if constexpr (L == 8)
-    for (; k + 8 <= cols; k += 8) add_outer_tile<V, R, 1>(d, rows, x, cols, n, dW, i0, k);
+  if constexpr (L == 16)
+    for (; k + 16 <= cols; k += 16) add_outer_tile<V, R, 1>(d, rows, x, cols, n, dW, i0, k);
+  if constexpr (L >= 8)
+    for (; k + 8 <= cols; k += 8) add_outer_tile<v8, R, 1>(d, rows, x, cols, n, dW, i0, k);
   for (; k + 4 <= cols; k += 4) add_outer_tile<v4, R, 1>(d, rows, x, cols, n, dW, i0, k);
   for (; k < cols; ++k)
     for (int r = 0; r < R; ++r) {
@@ -204,8 +267,10 @@ NLINKRL_KERNEL void transposed_columns(const float* W, int rows, int cols, const
   constexpr int L = kLanes<V>;
   int k = 0;
   for (; k + 2 * L <= cols; k += 2 * L) transposed_tile<V, C, 2>(W, rows, cols, d, out, j0, k);
-  if constexpr (L == 8)
-    for (; k + 8 <= cols; k += 8) transposed_tile<V, C, 1>(W, rows, cols, d, out, j0, k);
+  if constexpr (L == 16)
+    for (; k + 16 <= cols; k += 16) transposed_tile<V, C, 1>(W, rows, cols, d, out, j0, k);
+  if constexpr (L >= 8)
+    for (; k + 8 <= cols; k += 8) transposed_tile<v8, C, 1>(W, rows, cols, d, out, j0, k);
   for (; k + 4 <= cols; k += 4) transposed_tile<v4, C, 1>(W, rows, cols, d, out, j0, k);
   for (; k < cols; ++k)
     for (int c = 0; c < C; ++c) {
@@ -284,6 +349,23 @@ void tanh_sse2(float* v, std::size_t size) { tanh_at(v, size); }
   transposed_product_at<v8>(W, rows, cols, d, n, out);
 }
 [[gnu::target("avx2")]] void tanh_avx2(float* v, std::size_t size) { tanh_at(v, size); }
+
+// 16 lanes (AVX-512F; its FMA is never used: -ffp-contract=off). The forward pairs two outputs
+// per register (affine_tile16); the backward's tiles are the same templates at 16 lanes.
+[[gnu::target("avx512f")]] void affine_avx512(const float* W, const float* b, int rows, int cols, const float* x,
+                                              int n, float* y) {
+  if (n == 1) affine_tiles16<16, 1>(W, b, rows, cols, x, n, y);
+  else affine_tiles16<8, 2>(W, b, rows, cols, x, n, y);
+}
+[[gnu::target("avx512f")]] void add_outer_avx512(const float* d, int rows, const float* x, int cols, int n,
+                                                 float* dW) {
+  add_outer_at<v16>(d, rows, x, cols, n, dW);
+}
+[[gnu::target("avx512f")]] void transposed_product_avx512(const float* W, int rows, int cols, const float* d, int n,
+                                                          float* out) {
+  transposed_product_at<v16>(W, rows, cols, d, n, out);
+}
+[[gnu::target("avx512f")]] void tanh_avx512(float* v, std::size_t size) { tanh_at(v, size); }
 #endif
 
 int resolve_kernels() {
@@ -337,7 +419,14 @@ void use_kernels(Kernels k) {
 namespace {
 bool avx2() {
 #if NLINKRL_HAVE_AVX2_KERNELS
-  return kernels() != Kernels::kSse2;  // avx512 uses these too
+  return kernels() != Kernels::kSse2;
+#else
+  return false;
+#endif
+}
+bool avx512() {
+#if NLINKRL_HAVE_AVX2_KERNELS
+  return kernels() == Kernels::kAvx512;
 #else
   return false;
 #endif
@@ -345,7 +434,8 @@ bool avx2() {
 }  // namespace
 
 #if NLINKRL_HAVE_AVX2_KERNELS
-#define NLINKRL_DISPATCH(name, ...) (avx2() ? name##_avx2(__VA_ARGS__) : name##_sse2(__VA_ARGS__))
+#define NLINKRL_DISPATCH(name, ...) \
+  (avx512() ? name##_avx512(__VA_ARGS__) : avx2() ? name##_avx2(__VA_ARGS__) : name##_sse2(__VA_ARGS__))
 #else
 #define NLINKRL_DISPATCH(name, ...) name##_sse2(__VA_ARGS__)
 #endif

@@ -5,9 +5,10 @@
 // Matrices: W row-major rows x cols (LibTorch's [out, in] layout); batches column-major, one
 // column per sample (x: cols x n, y: rows x n).
 //
-// Each kernel exists at two widths: SSE2 (four lanes, every x86-64 CPU) and AVX2 (eight lanes,
-// chosen at run time where the CPU has it). Both compute the sums stated below lane for lane,
-// with no fused multiply-add, so they give the same bits; only the speed differs.
+// Each kernel exists at three widths: SSE2 (four lanes, every x86-64 CPU), AVX2 (eight) and
+// AVX-512F (sixteen), the widest the CPU has chosen at run time. All compute the sums stated
+// below lane for lane, with no fused multiply-add, so they give the same bits; only the speed
+// differs.
 #pragma once
 
 #include <cstddef>
@@ -22,8 +23,8 @@
 
 namespace nlinkrl::fixed {
 
-// kAvx512 runs the dense layers' AVX2 kernels and the dynamics at eight lanes
-// (env/chain_dynamics): the widths are ordered, each implies the ones before it.
+// The widths are ordered, each implies the ones before it; they also set the dynamics' lanes
+// (env/chain_dynamics) and Adam's (AVX2 from kAvx2 on).
 enum class Kernels { kSse2, kAvx2, kAvx512 };
 const char* kernels_name(Kernels k);  // "sse2", "avx2", "avx512"
 bool kernels_available(Kernels k);    // does this CPU run them
