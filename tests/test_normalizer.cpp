@@ -480,9 +480,9 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
     CHECK(four.ppo.gamma != robust.ppo.gamma);  // the one PPO value it changes
     CHECK(TrainConfig::from_toml_string(fixed.str(), spec).to_toml() == four.to_toml());
   }
-  {  // presets/robust_2link.toml: the study's trial 23 (the seeds-1000 sweep) with the seeds-2000
-     // sweep's 10 confirmation sets (its axis runs 5 and 10).
-    const TrainConfig two = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_2link.toml"});
+  {  // presets/robust_2link_round1.toml: the study's trial 23 (the seeds-1000 sweep) with the
+     // seeds-2000 sweep's 10 confirmation sets (its axis runs 5 and 10).
+    const TrainConfig two = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_2link_round1.toml"});
     CHECK(two.model.links == 2);
     CHECK(two.ppo.n_steps == 1024);  // guard: not robust.toml's 2 048
     CHECK(two.eval.confirm_sets == 10);
@@ -502,6 +502,24 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
     CHECK(spec2["axis"][0]["values"][1].value<int64_t>() == 10);
     measured2.eval.confirm_sets = 10;
     CHECK(measured2.to_toml() == two.to_toml());
+  }
+  {  // presets/robust_2link.toml (round 3): round 1 with two values changed, and the [fixed] of
+     // both held-out sweeps it was measured with (docs/robust.md, "2 links, round 3").
+    const TrainConfig two = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_2link.toml"});
+    TrainConfig round1 = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_2link_round1.toml"});
+    CHECK(two.ppo.log_std_init == -1.0);
+    CHECK(two.eval.confirm_x_init == 0.0625);
+    CHECK(round1.ppo.log_std_init == 0.0);  // guard: the two values are the ones round 3 changed
+    CHECK(round1.eval.confirm_x_init == 0.0);
+    round1.ppo.log_std_init = -1.0;
+    round1.eval.confirm_x_init = 0.0625;
+    CHECK(round1.to_toml() == two.to_toml());
+    for (const char* block : {"8000", "9000"}) {
+      const std::string spec = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_2link_round3_seeds" + block + ".toml";
+      std::ostringstream fixed;
+      fixed << *toml::parse_file(spec)["fixed"].as_table();
+      CHECK(TrainConfig::from_toml_string(fixed.str(), spec).to_toml() == two.to_toml());
+    }
   }
   // Through the binary (which finds presets/ itself): the same run, config.toml and policy.
   REQUIRE(test::run_cli("train --preset paper --seed 4 --max-steps 2560 --quiet --out " + dir + "/p").code == 0);
