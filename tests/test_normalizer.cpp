@@ -471,14 +471,42 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
     CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_round3_heldout.toml").to_toml() ==
           before.to_toml());
   }
-  {  // presets/robust_4link.toml and the 4-link sweep it was measured with (docs/robust.md).
+  {  // presets/robust_4link_round1.toml and the 4-link sweep it was measured with (docs/robust.md).
     const std::string spec = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_4link_2m_gamma0995.toml";
     std::ostringstream fixed;
     fixed << *toml::parse_file(spec)["fixed"].as_table();
-    const TrainConfig four = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_4link.toml"});
+    const TrainConfig four = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_4link_round1.toml"});
     CHECK(four.model.links == 4);
     CHECK(four.ppo.gamma != robust.ppo.gamma);  // the one PPO value it changes
     CHECK(TrainConfig::from_toml_string(fixed.str(), spec).to_toml() == four.to_toml());
+  }
+  {  // presets/robust_4link.toml (round 2): round 1 with five values changed, and
+     // the [fixed] of the held-out sweeps it was measured with ("4 links, round 2").
+    const TrainConfig four = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_4link.toml"});
+    TrainConfig round1 = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_4link_round1.toml"});
+    CHECK(four.ppo.log_std_init == -1.0);
+    CHECK(four.eval.confirm_sets == 10);
+    CHECK(four.eval.confirm_hard_starts);
+    CHECK(four.eval.confirm_x_init == 0.0);  // the tests' box, not robust's 1.25x
+    CHECK(four.hard_starts == 0.25);
+    CHECK(four.attempts == 2);
+    CHECK(round1.ppo.log_std_init == 0.0);  // guard: these are the values round 2 changed
+    CHECK(round1.eval.confirm_sets == 5);
+    CHECK_FALSE(round1.eval.confirm_hard_starts);
+    CHECK(round1.hard_starts == 0.0);
+    CHECK(round1.attempts == 1);
+    round1.ppo.log_std_init = -1.0;
+    round1.eval.confirm_sets = 10;
+    round1.eval.confirm_hard_starts = true;
+    round1.hard_starts = 0.25;
+    round1.attempts = 2;
+    CHECK(round1.to_toml() == four.to_toml());
+    for (const char* block : {"1000", "7000"}) {
+      const std::string spec = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_4link_round2_seeds" + block + ".toml";
+      std::ostringstream fixed;
+      fixed << *toml::parse_file(spec)["fixed"].as_table();
+      CHECK(TrainConfig::from_toml_string(fixed.str(), spec).to_toml() == four.to_toml());
+    }
   }
   {  // presets/robust_2link_round1.toml: the study's trial 23 (the seeds-1000 sweep) with the
      // seeds-2000 sweep's 10 confirmation sets (its axis runs 5 and 10).

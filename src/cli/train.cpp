@@ -156,7 +156,7 @@ void add_train(CLI::App& root, Runner& run) {
   app->add_option("--train-x-init", f->train_x_init,
                   "training episodes start uniform in +-this (0: the task's x_init, as the tests; default)");
   add_test_error_option(*app, f->test_error, "(default: the config's, else positions)");
-  app->add_option("--preset", f->preset, "presets/NAME.toml under the config file and flags (paper: the default; robust; robust_round2; robust_round3; robust_2link; robust_2link_round1; robust_4link)");
+  app->add_option("--preset", f->preset, "presets/NAME.toml under the config file and flags (paper: the default; robust; robust_round2; robust_round3; robust_2link; robust_2link_round1; robust_4link; robust_4link_round1)");
   app->add_option("--config", f->config_file, "TOML file with any value of DESIGN's tables (over --preset; flags override it)")
       ->check(CLI::ExistingFile);
   app->add_option("--normalize-obs", f->normalize_obs,
