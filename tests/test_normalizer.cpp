@@ -501,12 +501,9 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
     round1.hard_starts = 0.25;
     round1.attempts = 2;
     CHECK(round1.to_toml() == four.to_toml());
-    for (const char* block : {"1000", "7000"}) {
-      const std::string spec = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_4link_round2_seeds" + block + ".toml";
-      std::ostringstream fixed;
-      fixed << *toml::parse_file(spec)["fixed"].as_table();
-      CHECK(TrainConfig::from_toml_string(fixed.str(), spec).to_toml() == four.to_toml());
-    }
+    for (const char* block : {"1000", "7000", "7020"})
+      CHECK(fixed_of(fmt::format("{}/tools/experiments/robust_4link_round2_seeds{}.toml", NLINKRL_SOURCE_DIR, block)).to_toml() ==
+            four.to_toml());
   }
   {  // presets/robust_2link_round1.toml: the study's trial 23 (the seeds-1000 sweep) with the
      // seeds-2000 sweep's 10 confirmation sets (its axis runs 5 and 10).
@@ -542,12 +539,9 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
     round1.ppo.log_std_init = -1.0;
     round1.eval.confirm_x_init = 0.0625;
     CHECK(round1.to_toml() == two.to_toml());
-    for (const char* block : {"8000", "9000"}) {
-      const std::string spec = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_2link_round3_seeds" + block + ".toml";
-      std::ostringstream fixed;
-      fixed << *toml::parse_file(spec)["fixed"].as_table();
-      CHECK(TrainConfig::from_toml_string(fixed.str(), spec).to_toml() == two.to_toml());
-    }
+    for (const char* block : {"8000", "9000"})
+      CHECK(fixed_of(fmt::format("{}/tools/experiments/robust_2link_round3_seeds{}.toml", NLINKRL_SOURCE_DIR, block)).to_toml() ==
+            two.to_toml());
   }
   // Through the binary (which finds presets/ itself): the same run, config.toml and policy.
   REQUIRE(test::run_cli("train --preset paper --seed 4 --max-steps 2560 --quiet --out " + dir + "/p").code == 0);
