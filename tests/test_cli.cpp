@@ -170,7 +170,7 @@ TEST_CASE("test-error flag and config key take positions or state, anything else
     INFO(args << " -> " << r.out);
     CHECK(r.code == 2);
     CHECK(lines(r.out) == 1);
-    CHECK(r.out == std::string("nlinkrl: error: ") + name + " must be positions or state, got 'both'\n");
+    CHECK(r.out == std::string("nlinkrl: error: ") + name + " must be positions, state or cart-and-last, got 'both'\n");
   }
   // The note about a policy without a recorded criterion comes only after the input checks.
   for (const std::string& args : {"eval " + policy + " --n-eval 2", "eval " + policy + " --tests 3 --required 4",

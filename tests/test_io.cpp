@@ -204,7 +204,7 @@ TEST_CASE("configuration files: defaults, overrides and one-line errors", "[io][
   CHECK_THAT(s.to_toml(), Catch::Contains("test_error = 'state'") || Catch::Contains("test_error = \"state\""));
   CHECK(TrainConfig::from_toml_file(write_text(dir + "/state2.toml", s.to_toml())).test_error() == TestError::kState);
   CHECK(error_of("[eval]\ntest_error = \"velocities\"\n") ==
-        "eval.test_error must be positions or state, got 'velocities'");
+        "eval.test_error must be positions, state or cart-and-last, got 'velocities'");
   CHECK_THAT(error_of("[eval]\ntest_error = 1\n"), Catch::Contains("[eval] test_error must be a string"));
 }
 
@@ -223,7 +223,7 @@ TEST_CASE("policy files record the test-error criterion, older files have none",
   p.meta["test_error"] = "both";
   save_policy(dir + "/bad.pt", p.module, p.meta);
   CHECK(one_line([&] { load_policy(dir + "/bad.pt"); }) ==
-        "policy metadata test_error must be positions or state, got 'both'");
+        "policy metadata test_error must be positions, state or cart-and-last, got 'both'");
   p.meta["test_error"] = 3;
   CHECK_THAT(one_line([&] { test_error_from_meta(p.meta); }), Catch::Contains("not a string"));
 }

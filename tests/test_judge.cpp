@@ -43,9 +43,11 @@ int run(const TestJudge& judge, const std::vector<Row>& steps, TestRecord& t) {
 
 }  // namespace
 
-TEST_CASE("test_error names: positions and state, anything else a one-line error", "[eval][judge]") {
+TEST_CASE("test_error names: positions, state and cart-and-last, anything else a one-line error", "[eval][judge]") {
   CHECK(parse_test_error("positions", "--test-error") == TestError::kPositions);
   CHECK(parse_test_error("state", "--test-error") == TestError::kState);
+  CHECK(parse_test_error("cart-and-last", "--test-error") == TestError::kCartAndLast);
+  CHECK(std::string(test_error_name(TestError::kCartAndLast)) == "cart-and-last");
   CHECK(std::string(test_error_name(TestError::kPositions)) == "positions");
   CHECK(std::string(test_error_name(TestError::kState)) == "state");
   CHECK(EvalProtocol{}.test_error == TestError::kPositions);  // the paper's criterion is the default
@@ -53,7 +55,7 @@ TEST_CASE("test_error names: positions and state, anything else a one-line error
     parse_test_error("Positions", "eval.test_error");
     FAIL("no error for 'Positions'");
   } catch (const UserError& e) {
-    CHECK(std::string(e.what()) == "eval.test_error must be positions or state, got 'Positions'");
+    CHECK(std::string(e.what()) == "eval.test_error must be positions, state or cart-and-last, got 'Positions'");
   }
 }
 
@@ -92,6 +94,30 @@ TEST_CASE("settled positions with chattering velocities pass under positions, fa
   CHECK(run(positions, traj, short_run) == 0);
   CHECK_FALSE(positions.finished(short_run));
   CHECK_FALSE(positions.passed(short_run));
+}
+
+TEST_CASE("cart-and-last takes the error over x and the last link only (the authors' code)", "[eval][judge]") {
+  // 2 links: state [x, phi1, phi2, xdot, phi1dot, phi2dot]. In the tail |phi1| = 0.3 is above
+  // chi_test = 0.2 while |x| <= 0.05 and |phi2| <= 0.15 stay below it.
+  const auto judge_all = [](TestError criterion, double x, double phi1, double phi2) {
+    const TestJudge judge(protocol(criterion), 6);
+    TestRecord t;
+    Eigen::MatrixXd s(1, 6);
+    for (int i = 1; i <= 8; ++i) {
+      s << (i == 7 ? -x : x), phi1, (i == 8 ? -phi2 : 0.5 * phi2), 0.4, -0.4, 0.4;
+      judge.judge(s, 0, t);
+    }
+    return t;
+  };
+  const TestRecord last = judge_all(TestError::kCartAndLast, 0.05, 0.3, 0.15);
+  CHECK(last.error == 0.15);  // max(|x|, |phi2|) over steps 6-8: |phi2| at step 8
+  CHECK_FALSE(last.failed);
+  const TestRecord positions = judge_all(TestError::kPositions, 0.05, 0.3, 0.15);
+  CHECK(positions.failed);  // |phi1| counts there
+  CHECK(positions.error == 0.3);
+  // Guard: the cart alone can fail it, and so can the last link.
+  CHECK(judge_all(TestError::kCartAndLast, 0.25, 0.0, 0.0).failed);
+  CHECK(judge_all(TestError::kCartAndLast, 0.0, 0.0, 0.25).failed);
 }
 
 TEST_CASE("the error must stay below chi_test, and the blow-up bound itself is not a blow-up", "[eval][judge]") {

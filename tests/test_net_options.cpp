@@ -26,7 +26,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string fresh_dir(const std::string& name, bool create = false) {
+std::string netopt_dir(const std::string& name, bool create = false) {
   return test::fresh_dir("netopt", name, create);
 }
 
@@ -129,7 +129,7 @@ TEST_CASE("linear schedules and a non-default network: resumed equals uninterrup
   c.ppo.actor_layers = 3;
   c.ppo.critic_hidden = 32;
   c.max_steps = 6L * 512;
-  const std::string straight = fresh_dir("straight"), resumed = fresh_dir("resumed");
+  const std::string straight = netopt_dir("straight"), resumed = netopt_dir("resumed");
   train(c, straight, false, {true});
   // The resumed run: the same run stopped after rollout 3 (its later checkpoints and final
   // files removed), then resumed with the same budget.
@@ -151,7 +151,7 @@ TEST_CASE("linear schedules and a non-default network: resumed equals uninterrup
   TrainConfig constant = c;
   constant.ppo.lr_schedule = constant.ppo.clip_schedule = "constant";
   constant.max_steps = 512;
-  const std::string plain = fresh_dir("constant");
+  const std::string plain = netopt_dir("constant");
   train(constant, plain, false, {true});
   const auto first = rows_of(plain);
   REQUIRE(first.size() == 2);
@@ -173,7 +173,7 @@ TEST_CASE("linear schedules and a non-default network: resumed equals uninterrup
   // The autograd backend trains the same network, same schedules, to nearly the same first update.
   TrainConfig torch_backend = c;
   torch_backend.ppo.backend = "torch";
-  const std::string autograd = fresh_dir("autograd");
+  const std::string autograd = netopt_dir("autograd");
   train(torch_backend, autograd, false, {true});
   const auto t = rows_of(autograd);
   REQUIRE(t.size() == 7);
@@ -183,7 +183,7 @@ TEST_CASE("linear schedules and a non-default network: resumed equals uninterrup
 }
 
 TEST_CASE("network and schedule options: config round trip, one-line errors", "[ppo][network][config]") {
-  const std::string dir = fresh_dir("config", true);
+  const std::string dir = netopt_dir("config", true);
   const std::string good = dir + "/good.toml";
   std::ofstream(good) << "[ppo]\nactor_layers = 3\nactor_hidden = 128\ncritic_layers = 1\nactivation = \"relu\"\n"
                          "lr_schedule = \"linear\"\nclip_schedule = \"linear\"\n";

@@ -358,7 +358,7 @@ TEST_CASE("evaluation triggers: the paper's gate and every k rollouts above lamb
   c.eval.trigger = "gate";
   CHECK_THROWS_WITH(c.validate(), Catch::Contains("eval.trigger_every = 3 applies only with eval.trigger = \"every\""));
   c.eval.trigger = "sometimes";
-  CHECK_THROWS_WITH(c.validate(), Catch::Contains("eval.trigger must be gate or every"));
+  CHECK_THROWS_WITH(c.validate(), Catch::Contains("eval.trigger must be gate, every or last-step"));
 }
 
 TEST_CASE("config layers: preset, then config file, then flags; unknown presets are one line", "[config][preset]") {

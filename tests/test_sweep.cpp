@@ -207,7 +207,7 @@ values = ["state", "positions"]
     bad.cell(1);
     FAIL("no error for test_error = 'rates'");
   } catch (const UserError& e) {
-    CHECK(std::string(e.what()) == "bad.toml (cell 1): eval.test_error must be positions or state, got 'rates'");
+    CHECK(std::string(e.what()) == "bad.toml (cell 1): eval.test_error must be positions, state or cart-and-last, got 'rates'");
   }
 }
 

@@ -192,3 +192,33 @@ TEST_CASE("a run's n_test is its protocol's: summary, policy file and eval's def
   REQUIRE(r.code == 0);
   CHECK(nlohmann::json::parse(r.out.substr(r.out.find('{'))).at("tests") == 7);
 }
+
+// The authors' loop (eval.trigger = "last-step", eval.after_update): every evaluation sees the
+// policy that has learnt from the rollout, so the file written at the pass is the one that
+// passed, and the last-step rule fires on rollouts the paper's gate would not evaluate.
+TEST_CASE("the last-step trigger after the update: the written policy is the one that passed", "[train][trigger]") {
+  use_threads(1);
+  TrainConfig c = TrainConfig::defaults(1);
+  c.seed = 2;
+  c.eval.reeval_sets = 0;
+  c.eval.trigger = "last-step";
+  c.eval.after_update = true;
+  const std::string dir = fresh_dir("last-step");
+  const auto summary = train(c, dir, false, {true});
+  REQUIRE(summary.success);
+  const auto loaded = load_policy(dir + "/policy.pt");
+  TorchScriptController controller(loaded.module);
+  const PendulumModel model = model_from_meta(loaded.meta);
+  CHECK(evaluate(model, controller, EvalProtocol::of(model), eval_seed(c.seed, summary.evaluations - 1)).pass);
+  // Rows with an evaluation whose mean reward is at or below lambda_r: the paper's gate and
+  // "every" never evaluate there; last-step does when the last step's reward is good.
+  int below_mean = 0, evaluated = 0;
+  const auto rows = test::progress_cells(dir);
+  for (auto cells = rows.begin() + 1; cells != rows.end(); ++cells) {  // after the header
+    if (cells->at(14).empty()) continue;
+    ++evaluated;
+    if (std::stod(cells->at(2)) <= c.eval.reward_threshold) ++below_mean;
+  }
+  CHECK(evaluated == summary.evaluations);
+  CHECK(below_mean >= 1);
+}

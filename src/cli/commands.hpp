@@ -43,7 +43,7 @@ PolicySystem policy_system(const nlohmann::json& meta, const ModelOptions& flags
 // --friction-eps without friction, --rho-inf without generalized-alpha).
 void reject_ignored_model_flags(const ModelOptions& resolved, const CLI::App& app);
 
-// --test-error positions|state (a bad value is a one-line error at parse time); `default_text`
+// --test-error positions|state|cart-and-last (a bad value is a one-line error at parse time); `default_text`
 // ends the help line, e.g. "(default: the policy's)".
 CLI::Option* add_test_error_option(CLI::App& app, std::string& value, const std::string& default_text);
 // The criterion to evaluate a policy with: --test-error if given, else the one its metadata

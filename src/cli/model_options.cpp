@@ -28,6 +28,10 @@ void add_model_options(CLI::App& app, ModelOptions& o, bool with_links) {
       ->check(CLI::IsMember({"rk4", "generalized-alpha"}));
   app.add_option("--rho-inf", o.rho_inf, "generalized-alpha spectral radius at infinite frequency, in [0, 1]")
       ->capture_default_str();
+  app.add_option("--link-inertia", o.link_inertia,
+                 "each link's inertia about its joint as a factor of m L^2, in [0.25, 1] (0.5: the paper's; "
+                 "1/3: a thin rod's)")
+      ->capture_default_str();
 }
 
 ModelOptions model_options_with_flags(ModelOptions o, const ModelOptions& flags, const CLI::App& app) {
@@ -41,6 +45,7 @@ ModelOptions model_options_with_flags(ModelOptions o, const ModelOptions& flags,
   if (app.count("--integrator")) o.integrator = flags.integrator;
   if (app.count("--rho-inf")) o.rho_inf = flags.rho_inf;
   if (app.count("--substeps")) o.substeps = flags.substeps;
+  if (app.count("--link-inertia")) o.link_inertia = flags.link_inertia;
   reject_ignored_model_flags(o, app);
   return o;
 }

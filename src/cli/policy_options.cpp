@@ -11,8 +11,8 @@ namespace nlinkrl::cli {
 CLI::Option* add_test_error_option(CLI::App& app, std::string& value, const std::string& default_text) {
   return app
       .add_option("--test-error", value,
-                  "positions | state: test error over x, phi (the paper's) or over the full state with the "
-                  "rates (as before 2026-12-16) " + default_text)
+                  "positions | state | cart-and-last: test error over x, phi (the paper's), over the full "
+                  "state with the rates, or over x and the last link's angle (the authors' code) " + default_text)
       ->each([](const std::string& v) { parse_test_error(v, "--test-error"); });
 }
 
@@ -21,7 +21,7 @@ TestError policy_test_error(const nlohmann::json& meta, const std::string& flag,
   if (const auto recorded = test_error_from_meta(meta)) return *recorded;
   // Never a silent default: the file predates the choice (older runs were judged on the state).
   fmt::print(stderr, "nlinkrl: note: policy has no recorded test_error; using the paper's 'positions' "
-                     "(--test-error state: the criterion before 2026-12-16)\n");
+                     "(--test-error state: the earlier full-state criterion)\n");
   return TestError::kPositions;
 }
 

@@ -18,8 +18,9 @@ struct TrainFlags {
   int links = 1;
   std::uint64_t seed = 0;
   std::string out, action, config_file, preset, resume, test_error, time_limit;
-  std::string normalize_obs, normalize_reward, eval_trigger, confirm_hard_starts;
+  std::string normalize_obs, normalize_reward, eval_trigger, confirm_hard_starts, eval_after_update;
   int eval_every = 1, confirm_sets = 0;
+  long eval_min_steps = 0;
   long max_steps = 0;
   int copies = 1, threads = 1, attempts = 1;
   double train_x_init = 0, hard_starts = 0, confirm_x_init = 0;
@@ -93,6 +94,8 @@ void apply_flags(TrainConfig& c, const TrainFlags& f, const CLI::App& app) {
   if (given("--normalize-reward")) c.ppo.normalize_reward = f.normalize_reward == "on";
   if (given("--eval-trigger")) c.eval.trigger = f.eval_trigger;
   if (given("--eval-every")) c.eval.trigger_every = f.eval_every;
+  if (given("--eval-min-steps")) c.eval.min_steps_between = f.eval_min_steps;
+  if (given("--eval-after-update")) c.eval.after_update = f.eval_after_update == "on";
   if (given("--confirm-sets")) c.eval.confirm_sets = f.confirm_sets;
   if (given("--confirm-x-init")) c.eval.confirm_x_init = f.confirm_x_init;
   if (given("--confirm-hard-starts")) c.eval.confirm_hard_starts = f.confirm_hard_starts == "on";
@@ -169,9 +172,16 @@ void add_train(CLI::App& root, Runner& run) {
       ->check(CLI::IsMember({"on", "off"}));
   app->add_option("--eval-trigger", f->eval_trigger,
                   "gate: evaluate when reward > lambda_r and loss < lambda_l (paper, default); "
-                  "every: when reward > lambda_r, every --eval-every rollouts")
-      ->check(CLI::IsMember({"gate", "every"}));
+                  "every: when reward > lambda_r, every --eval-every rollouts; last-step: when the reward of the "
+                  "rollout's last step > lambda_r, at least --eval-min-steps apart (the authors' code)")
+      ->check(CLI::IsMember({"gate", "every", "last-step"}));
   app->add_option("--eval-every", f->eval_every, "rollouts between evaluations of --eval-trigger every (1)");
+  app->add_option("--eval-min-steps", f->eval_min_steps,
+                  "training steps at least between evaluations of --eval-trigger last-step (1000)");
+  app->add_option("--eval-after-update", f->eval_after_update,
+                  "on: evaluate the policy after the rollout's PPO update (the authors' code); off: before it "
+                  "(the paper's text, default)")
+      ->check(CLI::IsMember({"on", "off"}));
   app->add_option("--confirm-sets", f->confirm_sets,
                   "a passed evaluation stops the run only if it also passes this many sets of fresh "
                   "initial states (0: the paper, default)");

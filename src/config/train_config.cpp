@@ -75,6 +75,8 @@ std::vector<Field> fields(TrainConfig& c) {
       {"eval", "confirm_x_init", &c.eval.confirm_x_init},
       {"eval", "trigger", &c.eval.trigger},
       {"eval", "trigger_every", &c.eval.trigger_every},
+      {"eval", "min_steps_between", &c.eval.min_steps_between},
+      {"eval", "after_update", &c.eval.after_update},
       {"curriculum", "values", &c.curriculum.values},
       {"curriculum", "schedule", &c.curriculum.schedule},
       {"curriculum", "decay_steps", &c.curriculum.decay_steps},
@@ -308,9 +310,14 @@ void TrainConfig::validate() const {
           fmt::format("eval.confirm_x_init must be in 0..10 (0: the task's x_init), got {}", eval.confirm_x_init));
   require(eval.confirm_x_init == 0 || eval.confirm_sets > 0,
           "eval.confirm_x_init applies only with eval.confirm_sets > 0 (the sets it draws)");
-  test_error();  // positions or state
-  require(eval.trigger == "gate" || eval.trigger == "every",
-          fmt::format("eval.trigger must be gate or every, got '{}'", eval.trigger));
+  test_error();  // positions, state or cart-and-last
+  require(eval.trigger == "gate" || eval.trigger == "every" || eval.trigger == "last-step",
+          fmt::format("eval.trigger must be gate, every or last-step, got '{}'", eval.trigger));
+  require(eval.min_steps_between >= 0 && eval.min_steps_between <= 1000000000000L,
+          fmt::format("eval.min_steps_between must be in 0..10^12, got {}", eval.min_steps_between));
+  require(eval.trigger == "last-step" || eval.min_steps_between == EvalConfig{}.min_steps_between,
+          fmt::format("eval.min_steps_between = {} applies only with eval.trigger = \"last-step\" (it is \"{}\")",
+                      eval.min_steps_between, eval.trigger));
   require(eval.trigger_every >= 1 && eval.trigger_every <= 1000000,
           fmt::format("eval.trigger_every must be in 1..1000000, got {}", eval.trigger_every));
   require(eval.trigger == "every" || eval.trigger_every == 1,

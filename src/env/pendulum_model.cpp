@@ -112,10 +112,15 @@ PendulumModel::PendulumModel(const ModelOptions& o, const TaskParams& task)
   require(std::isfinite(task.x_init) && task.x_init >= 0,
           fmt::format("x_init must be >= 0, got {}", task.x_init));
 
-  // Every link alike: uniform scale of length and mass; inertia about the joint 0.5 m L^2.
+  // The centre of mass sits at L/2, so the inertia about the joint is at least m (L/2)^2.
+  require(std::isfinite(o.link_inertia) && o.link_inertia >= 0.25 && o.link_inertia <= 1,
+          fmt::format("link inertia factor must be in [0.25, 1] (I = factor m L^2 about the joint), got {}",
+                      o.link_inertia));
+
+  // Every link alike: uniform scale of length and mass; inertia about the joint c m L^2.
   const double m = o.link_mass * o.mass_scale;
   const double L = o.link_length * o.length_scale;
-  link_.assign(n_, LinkParams{m, L, 0.5 * L, 0.5 * m * L * L});
+  link_.assign(n_, LinkParams{m, L, 0.5 * L, o.link_inertia * m * L * L});
 
   // Closed-form coefficients (chain_dynamics.hpp): with mu_k = sum_{j>k} m_j,
   //   a_k  = m_k l_c,k + L_k mu_k,

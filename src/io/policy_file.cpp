@@ -23,9 +23,12 @@ namespace nlinkrl {
 nlohmann::json policy_meta(const PendulumModel& model, const std::string& kind, const std::string& action,
                            int n_test) {
   const auto& o = model.options();
-  const bool defaults = o.friction_law == "tanh" && o.integrator == "rk4";
+  const bool defaults = o.friction_law == "tanh" && o.integrator == "rk4" && o.link_inertia == ModelOptions{}.link_inertia;
   nlohmann::json fields_model, fields_task;
   visit_model_fields(o, [&](const char* key, const auto& v, bool, bool) { fields_model[key] = v; });
+  // Newer than format version 2: written only when it differs from the paper's value, so the
+  // files of every earlier setting keep their bytes (a reader takes 0.5 when it is absent).
+  if (o.link_inertia == ModelOptions{}.link_inertia) fields_model.erase("link_inertia");
   visit_task_fields(model.task(), [&](const char* key, const auto& v, bool, bool) { fields_task[key] = v; });
   fields_task["n_test"] = n_test > 0 ? n_test : EvalProtocol::default_n_test(model.links());
   return {

@@ -58,6 +58,14 @@ void RolloutBuffer::compute_returns_and_advantages(const float* last_values, con
   }
 }
 
+double RolloutBuffer::last_step_reward() const {
+  if (pos_ == 0) return 0.0;
+  double sum = 0;
+  const size_t base = static_cast<size_t>(pos_ - 1) * copies_;
+  for (int k = 0; k < copies_; ++k) sum += raw_rewards_[base + k];
+  return sum / copies_;
+}
+
 double RolloutBuffer::mean_reward() const {
   double sum = 0;
   for (size_t i = 0; i < static_cast<size_t>(pos_) * copies_; ++i) sum += raw_rewards_[i];

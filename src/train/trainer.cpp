@@ -32,6 +32,7 @@
 #include "nlinkrl/rl/reward_scaler.hpp"
 #include "nlinkrl/train/attempts.hpp"
 #include "nlinkrl/train/eval_seeds.hpp"
+#include "nlinkrl/train/evaluation_trigger.hpp"
 #include "nlinkrl/train/progress_row.hpp"
 #include "nlinkrl/rl/rollout_buffer.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
@@ -104,7 +105,8 @@ EvalResult last_evaluation(const std::vector<std::string>& rows) {
   return e;
 }
 
-// The rollout of the last evaluation in progress rows (0: none), for the "every" trigger.
+// The rollout of the last evaluation in progress rows (0: none), for the "every" and
+// "last-step" triggers.
 int last_evaluated_rollout(const std::vector<std::string>& rows) {
   const auto cells = last_evaluated_row(rows);
   return cells.empty() ? 0 : row_int(cells, 0);
@@ -183,16 +185,23 @@ class TrainingRun {
                  curriculum_ ? ", curriculum " + curriculum_->describe() : "",
                  std::string(obs_norm_ ? ", observations normalised" : "") +
                      (reward_scaler_ ? ", rewards scaled" : "") +
-                     (config_.eval.trigger == "every" ? fmt::format(", evaluation every {} rollouts above lambda_r",
-                                                                    config_.eval.trigger_every)
-                                                      : ""));
+                     trigger_text());
     while (loop_.timesteps < budget_ && !loop_.success) {
       const auto t_rollout = std::chrono::steady_clock::now();
       const double mean_reward = collect_rollout();
       rollout_s_ += seconds_since(t_rollout);
       ++loop_.rollouts;
-      const bool evaluated = maybe_evaluate(mean_reward);
-      const PpoLosses losses = loop_.success ? PpoLosses{} : update();
+      // eval.after_update: the authors' loop evaluates the policy that has learnt from this
+      // rollout; the paper's text (and the default) the one that collected it.
+      bool evaluated = false;
+      PpoLosses losses;
+      if (config_.eval.after_update) {
+        losses = update();
+        evaluated = maybe_evaluate(mean_reward);
+      } else {
+        evaluated = maybe_evaluate(mean_reward);
+        if (!loop_.success) losses = update();
+      }
       log_row(mean_reward, losses, evaluated, t_rollout);
       if (loop_.rollouts % config_.checkpoint_every == 0 || loop_.success || loop_.timesteps >= budget_) {
         loop_.wall_s = wall();
@@ -340,18 +349,30 @@ class TrainingRun {
     }
   }
 
-  // The paper's gate: evaluate when the rollout's (unscaled) mean reward and the last loss are
-  // good; or, trigger "every", when the reward is good and trigger_every rollouts have passed
-  // since the last evaluation. What passes is the same either way.
-  bool should_evaluate(double mean_reward) const {
-    if (!(mean_reward > config_.eval.reward_threshold)) return false;
-    if (config_.eval.trigger == "every")
-      return loop_.last_eval_rollout == 0 || loop_.rollouts - loop_.last_eval_rollout >= config_.eval.trigger_every;
-    return loop_.has_loss && loop_.last_loss < config_.eval.loss_threshold;
+  // The start line's words for a trigger other than the paper's gate.
+  std::string trigger_text() const {
+    const auto& e = config_.eval;
+    std::string text = e.trigger == "every" ? fmt::format(", evaluation every {} rollouts above lambda_r", e.trigger_every)
+                       : e.trigger == "last-step"
+                           ? fmt::format(", evaluation when the last step's reward is above lambda_r (at least {} "
+                                         "steps apart)", e.min_steps_between)
+                           : std::string();
+    return text + (e.after_update ? ", evaluated after the update" : "");
   }
 
+  // eval.trigger (train/evaluation_trigger.hpp) on the rollout's (unscaled) rewards and the
+  // last loss. What passes is the same whichever rule triggers the evaluation.
   bool maybe_evaluate(double mean_reward) {
-    if (!should_evaluate(mean_reward)) return false;
+    TriggerInput in;
+    in.mean_reward = mean_reward;
+    in.last_step_reward = buffer_.last_step_reward();
+    in.has_loss = loop_.has_loss;
+    in.last_loss = loop_.last_loss;
+    in.rollouts = loop_.rollouts;
+    in.timesteps = loop_.timesteps;
+    in.last_eval_rollout = loop_.last_eval_rollout;
+    in.last_eval_timesteps = static_cast<long>(loop_.last_eval_rollout) * n_steps_ * K_;
+    if (!should_evaluate(config_.eval, in)) return false;
     loop_.last_eval_rollout = loop_.rollouts;
     EvalProtocol gate = protocol_;
     gate.stop_early = true;  // the run only needs to know whether it passes

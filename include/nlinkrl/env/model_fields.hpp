@@ -24,6 +24,7 @@ void visit_model_fields(Options& o, Visit&& visit) {
   visit("substeps", o.substeps, true, false);
   visit("integrator", o.integrator, true, true);
   visit("rho_inf", o.rho_inf, true, true);
+  visit("link_inertia", o.link_inertia, true, true);  // written to policy files only when not 0.5
   visit("dt", o.dt, false, false);
 }
 

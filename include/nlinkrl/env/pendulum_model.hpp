@@ -48,6 +48,9 @@ struct ModelOptions {
   std::string friction_law = "tanh";  // sign(w) as tanh(w/eps) | "linear": w/eps clipped to +-1
   std::string integrator = "rk4";     // | "generalized-alpha" (implicit, restarted every RL step)
   double rho_inf = 0.9;        // generalized-alpha spectral radius at infinite frequency, [0, 1]
+  // Each link's inertia about its own joint, as a factor of m L^2: 0.5 is the paper's value
+  // (Exudyn's gym example keeps it); a thin rod's is 1/3 (the authors' training library).
+  double link_inertia = 0.5;
   int substeps = 0;            // steps per RL step of h = 0.02 s; 0 = RK4 default_substeps(N), generalized-alpha 1
   double dt = 0.02;            // RL step h [s]
 };

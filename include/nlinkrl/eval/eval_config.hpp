@@ -16,7 +16,7 @@ struct EvalConfig {
   int n_eval = EvalProtocol{}.n_eval;    // steps per test (100 s)
   int required = EvalProtocol{}.required;  // tests that must pass; 0 = all n_test
   double blowup = EvalProtocol{}.blowup;   // ||[q, qdot]||_inf above this fails a test at once
-  std::string test_error = "positions";  // e over positions (paper) or "state" (before 2026-12-16)
+  std::string test_error = "positions";  // e over positions (paper), "state" or "cart-and-last"
   int reeval_sets = 3;            // fresh sets of initial states for the final policy
   // A passed evaluation must also pass this many further sets of fresh initial states
   // before the run stops (0: the paper, one pass is success). Their states are drawn apart
@@ -29,10 +29,16 @@ struct EvalConfig {
   // x_init). A wider box is a safety margin: a policy that falls from a few starts in 1000 of
   // the tests' box falls from many more just outside it, so the sets catch it more often.
   double confirm_x_init = 0;
-  // When to evaluate: "gate" (paper: reward > lambda_r and loss < lambda_l) or "every"
-  // (reward > lambda_r, at most once per trigger_every rollouts; no loss condition).
+  // When to evaluate (train/evaluation_trigger.hpp): "gate" (paper: reward > lambda_r and
+  // loss < lambda_l), "every" (reward > lambda_r, at most once per trigger_every rollouts; no
+  // loss condition) or "last-step" (the authors' code: the reward of the rollout's last
+  // transition > lambda_r, at least min_steps_between training steps since the last one).
   std::string trigger = "gate";
   int trigger_every = 1;
+  long min_steps_between = 1000;
+  // Evaluate after the rollout's PPO update instead of before it: the authors' loop calls
+  // model.learn() for one rollout (collect, then train) and evaluates the updated policy.
+  bool after_update = false;
 };
 
 }  // namespace nlinkrl

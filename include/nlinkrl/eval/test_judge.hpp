@@ -37,6 +37,7 @@ class TestJudge {
 
  private:
   int n_eval_, tail_start_, dim_, judged_;  // judged_: the criterion's columns, a prefix
+  int last_link_ = -1;  // cart-and-last: the column of phi_N (judged_ is then 1, the cart)
   double max_error_, blowup_;
 };
 
@@ -59,6 +60,7 @@ inline bool TestJudge::judge(const Eigen::MatrixXd& s, int k, TestRecord& t) con
     return now;
   }
   if (step < tail_start_) return false;
+  if (last_link_ > 0) judged = std::max(judged, std::abs(s(k, last_link_)));
   t.error = std::max(t.error, judged);
   if (t.failed || t.error < max_error_) return false;
   t.failed = true;

@@ -42,6 +42,7 @@ class RolloutBuffer {
   const std::vector<float>& returns() const { return returns_; }
   const std::vector<unsigned char>& episode_starts() const { return episode_starts_; }
   double mean_reward() const;  // mean of the environment's rewards over the rollout
+  double last_step_reward() const;  // the environment's reward of the last step, mean over copies
 
  private:
   int n_steps_, copies_, obs_dim_, action_dim_;
