@@ -291,7 +291,12 @@ if(Python_FOUND AND pybind11_FOUND)
   target_compile_options(nlinkrl_python PRIVATE ${NLINKRL_WARNINGS})
   target_link_libraries(nlinkrl_python PRIVATE nlinkrl_torch)
   nlinkrl_unity(nlinkrl_python 8)
-  configure_file(src/python/nlinkrl/__init__.py ${NLINKRL_PYTHON_DIR}/__init__.py COPYONLY)
+  # The package's Python part (and its stubs and py.typed) beside the native module.
+  file(GLOB NLINKRL_PYTHON_FILES CONFIGURE_DEPENDS RELATIVE ${CMAKE_SOURCE_DIR}/src/python/nlinkrl
+       src/python/nlinkrl/*.py src/python/nlinkrl/*.pyi src/python/nlinkrl/py.typed)
+  foreach(f IN LISTS NLINKRL_PYTHON_FILES)
+    configure_file(src/python/nlinkrl/${f} ${NLINKRL_PYTHON_DIR}/${f} COPYONLY)
+  endforeach()
   message(STATUS "nlinkrl Python module: ${NLINKRL_PYTHON_DIR} (${Python_EXECUTABLE})")
   set(NLINKRL_PYTHONPATH "PYTHONPATH=${CMAKE_BINARY_DIR}/python")
   if(NLINKRL_SANITIZE)

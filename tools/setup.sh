@@ -12,6 +12,9 @@ PACKAGES=(
   python3-pil                            # `nlinkrl animate`: GIFs (matplotlib draws, Pillow writes)
   ffmpeg                                 # `nlinkrl animate`: MP4s (libx264), and ffprobe for its test
   python3-dev pybind11-dev               # the `nlinkrl` Python module (build/python)
+  python3-pip python3-setuptools python3-venv  # `pip install .` of the module (tests/python/test_pip.py)
+  python3-cloudpickle python3-typing-extensions  # Gymnasium (tests: ../shared/thirdparty or a user install)
+  python3-pandas                         # Stable-Baselines3 (tests: ../shared/thirdparty or a user install)
   python3-optuna                         # tools/tune.py: Optuna studies over `nlinkrl train`
   slurm-wlm munge                        # the real single-node Slurm test of sweeps (tools/slurm)
   clang libclang-rt-14-dev               # tools/fuzz.sh: clang++ and libclang_rt.fuzzer/asan/ubsan

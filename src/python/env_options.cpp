@@ -1,3 +1,6 @@
+#include <algorithm>
+#include <climits>
+#include <cmath>
 #include <functional>
 #include <map>
 
@@ -22,17 +25,21 @@ T as(py::handle v, const std::string& name) {
   // bool is an int in Python: refuse it where a number is meant, and numbers where a bool is.
   const bool is_bool = py::isinstance<py::bool_>(v);
   if constexpr (std::is_same_v<T, bool>) {
-    if (!is_bool) throw UserError(fmt::format("{} must be True or False", name));
+    if (!is_bool) throw ArgumentTypeError(fmt::format("{} must be True or False, got {}", name, short_repr(v)));
+    return v.cast<bool>();
   } else if constexpr (std::is_same_v<T, std::string>) {
-    if (!py::isinstance<py::str>(v)) throw UserError(fmt::format("{} must be a string", name));
+    if (!py::isinstance<py::str>(v)) throw ArgumentTypeError(fmt::format("{} must be a string, got {}", name, short_repr(v)));
+    return v.cast<std::string>();
+  } else if constexpr (std::is_integral_v<T>) {
+    return static_cast<T>(whole_number(v, name, 0, INT_MAX));
   } else {
-    if (is_bool) throw UserError(fmt::format("{} must be a number, got a bool", name));
-  }
-  try {
-    return v.cast<T>();
-  } catch (const py::cast_error&) {
-    throw UserError(fmt::format("{} must be {}, got {}", name, std::is_integral_v<T> ? "a whole number" : "a number",
-                                py::str(py::repr(v)).cast<std::string>()));
+    if (is_bool || (!PyFloat_Check(v.ptr()) && !PyIndex_Check(v.ptr()) &&
+                    !py::isinstance(v, py::module_::import("numpy").attr("floating"))))
+      throw ArgumentTypeError(fmt::format("{} must be a number, got {}", name, short_repr(v)));
+    const double d = PyFloat_AsDouble(v.ptr());
+    if (d == -1.0 && PyErr_Occurred()) throw py::error_already_set();
+    if (!std::isfinite(d)) throw UserError(fmt::format("{} must be finite, got {}", name, short_repr(v)));
+    return d;
   }
 }
 
@@ -63,9 +70,8 @@ const std::map<std::string, Field>& fields() {
 
 }  // namespace
 
-EnvOptions env_options_from_kwargs(int links, const py::kwargs& kwargs) {
-  if (links < 1 || links > PendulumModel::kMaxLinks)
-    throw UserError(fmt::format("links must be in 1..{}, got {}", PendulumModel::kMaxLinks, links));
+EnvOptions env_options_from_kwargs(py::handle links_arg, const py::kwargs& kwargs) {
+  const int links = static_cast<int>(whole_number(links_arg, "links", 1, PendulumModel::kMaxLinks));
   EnvOptions o;
   o.model.links = links;
   o.task = PendulumModel::default_task(links);
@@ -75,10 +81,15 @@ EnvOptions env_options_from_kwargs(int links, const py::kwargs& kwargs) {
     if (it == fields().end()) {
       std::string names;
       for (const auto& [n, f] : fields()) names += (names.empty() ? "" : ", ") + n;
-      throw UserError(fmt::format("unknown option '{}' (options: links, num_envs, seed, autoreset, {})", name, names));
+      throw UserError(fmt::format("unknown option '{}' (options: links, num_envs, seed, autoreset_mode, render_mode, {})", name, names));
     }
     it->second.set(o, value);
   }
+  // Starts are uniform in +-x_init: beyond the termination bounds every episode would end in
+  // its first step (and near 1e308 the draw itself overflows to inf).
+  const double bound = std::min(o.task.chi_x, o.task.chi_phi);
+  if (!(o.task.x_init >= 0 && o.task.x_init < bound))
+    throw UserError(fmt::format("x_init must be in [0, min(chi_x, chi_phi)) = [0, {:g}), got {:g}", bound, o.task.x_init));
   return o;
 }
 

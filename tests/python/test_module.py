@@ -101,7 +101,7 @@ class Resets(unittest.TestCase):
 
 class Flags(unittest.TestCase):
     def test_truncation_at_the_time_limit_and_autoreset(self):
-        env = nlinkrl.VectorEnv(links=1, num_envs=4, seed=5, max_episode_steps=6)
+        env = nlinkrl.VectorEnv(links=1, num_envs=4, seed=5, max_episode_steps=6, autoreset_mode="same-step")
         ref = nlinkrl.VectorEnv(links=1, num_envs=4, seed=5, max_episode_steps=6, autoreset=False)
         env.reset(), ref.reset()
         for step in range(1, 7):
@@ -127,7 +127,7 @@ class Flags(unittest.TestCase):
             self.assertFalse(trunc.any())
 
     def test_termination_beyond_chi_x_and_the_reward(self):
-        env = nlinkrl.VectorEnv(links=1, num_envs=2, seed=5)
+        env = nlinkrl.VectorEnv(links=1, num_envs=2, seed=5, autoreset_mode="same-step")
         env.reset()
         env.states[:] = np.array([[1.19, 0.0, 2.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
         obs, r, term, trunc, infos = env.step(np.zeros(2))
