@@ -319,6 +319,31 @@ if(Python_FOUND AND pybind11_FOUND)
     COMMAND ${Python_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/python/test_examples.py
             --examples ${CMAKE_SOURCE_DIR}/examples/python --models ${CMAKE_SOURCE_DIR}/models)
   set_tests_properties(python_examples PROPERTIES ENVIRONMENT "${NLINKRL_PYTHONPATH}" TIMEOUT 600)
+  # Gymnasium 1.0.0 / 1.3.0 and Stable-Baselines3 2.4.1 as users have them: the unmodified
+  # sources in ../shared/thirdparty/python (or a user installation; exit 77 = skipped, one line).
+  set(NLINKRL_THIRDPARTY ${CMAKE_SOURCE_DIR}/../shared/thirdparty/python)
+  foreach(v 1.0.0 1.3.0)
+    string(REPLACE "." "_" tag ${v})
+    string(SUBSTRING ${tag} 0 3 tag)
+    add_test(NAME python_gymnasium_${tag}
+      COMMAND ${Python_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/python/test_gymnasium.py --gymnasium ${v}
+              --thirdparty ${NLINKRL_THIRDPARTY})
+    set_tests_properties(python_gymnasium_${tag} PROPERTIES ENVIRONMENT "${NLINKRL_PYTHONPATH}" TIMEOUT 600
+                         SKIP_RETURN_CODE 77)
+  endforeach()
+  add_test(NAME python_sb3
+    COMMAND ${Python_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/python/test_sb3.py --thirdparty ${NLINKRL_THIRDPARTY})
+  set_tests_properties(python_sb3 PROPERTIES ENVIRONMENT "${NLINKRL_PYTHONPATH}" TIMEOUT 600 SKIP_RETURN_CODE 77)
+  # PPO to the paper's evaluation pass, 3 seeds (label slow; it runs in CI with the rest).
+  add_test(NAME python_sb3_train
+    COMMAND ${Python_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/python/test_sb3.py --thirdparty ${NLINKRL_THIRDPARTY} --train)
+  set_tests_properties(python_sb3_train PROPERTIES ENVIRONMENT "${NLINKRL_PYTHONPATH}" TIMEOUT 1200
+                       SKIP_RETURN_CODE 77 LABELS slow)
+  # pip install . into a fresh --system-site-packages venv, reusing this build folder.
+  add_test(NAME python_pip_install
+    COMMAND ${Python_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/python/test_pip.py --source ${CMAKE_SOURCE_DIR}
+            --build ${CMAKE_BINARY_DIR} --nlinkrl $<TARGET_FILE:nlinkrl>)
+  set_tests_properties(python_pip_install PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 else()
   message(STATUS "nlinkrl Python module: skipped (needs python3-dev and pybind11-dev: tools/setup.sh)")
 endif()

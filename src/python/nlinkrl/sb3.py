@@ -39,9 +39,9 @@ class VecEnv(_SB3VecEnv):
                               render_mode=render_mode, **options)
         self.dtype = np.dtype(dtype)
         d = self.env.state_dim
+        self.render_mode = render_mode  # before SB3's __init__, which reads it through get_attr
         super().__init__(self.env.num_envs, spaces.Box(-np.inf, np.inf, (d,), self.dtype),
                          spaces.Box(-1.0, 1.0, (1,), np.float32))
-        self.render_mode = render_mode
         self._actions = None
         self._returns = np.zeros(self.num_envs)
         self._lengths = np.zeros(self.num_envs, dtype=np.int64)
