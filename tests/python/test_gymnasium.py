@@ -14,7 +14,6 @@ import pickle
 import subprocess
 import sys
 import tempfile
-import threading
 import unittest
 import warnings
 
@@ -345,30 +344,6 @@ class Rendering(unittest.TestCase):
                                      "-show_entries", "stream=nb_read_frames", "-of", "csv=p=0",
                                      os.path.join(folder, videos[0])], capture_output=True, text=True, check=True)
             self.assertEqual(int(frames.stdout.strip()), steps + 1)  # the reset frame and one per step
-
-
-class Threads(unittest.TestCase):
-    def test_one_env_from_two_threads(self):
-        env = nlinkrl.VectorEnv(links=2, num_envs=64, seed=1, time_limit=False, autoreset_mode="disabled")
-        env.reset()
-        ref = nlinkrl.VectorEnv(links=2, num_envs=64, seed=1, time_limit=False, autoreset_mode="disabled")
-        ref.reset()
-        barrier = threading.Barrier(2)
-
-        def work():
-            barrier.wait()
-            for _ in range(200):
-                env.step(np.zeros(64))
-
-        threads = [threading.Thread(target=work) for _ in range(2)]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-        for _ in range(400):
-            want = ref.step(np.zeros(64))[0]
-        np.testing.assert_array_equal(env.episode_steps, np.full(64, 400))  # no step lost
-        np.testing.assert_array_equal(env.states, want)
 
 
 def main():

@@ -13,6 +13,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import threading
 import unittest
 
 import numpy as np
@@ -250,6 +251,117 @@ class BadArguments(unittest.TestCase):
             self.check(lambda: nlinkrl.load_policy(f.name))
         p = nlinkrl.load_policy(model("ppo_1link.pt"))
         self.assertIn("shape", self.check(lambda: p(np.zeros((3, 6)))))
+
+
+class Threads(unittest.TestCase):
+    """One object used from two threads gives what one thread would (calls are serialised)."""
+
+    def run_threads(self, work, n=2):
+        barrier = threading.Barrier(n)
+        errors = []
+
+        def run(i):
+            barrier.wait()
+            try:
+                work(i)
+            except Exception as e:  # noqa: BLE001
+                errors.append(e)
+
+        threads = [threading.Thread(target=run, args=(i,)) for i in range(n)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        self.assertEqual(errors, [])
+
+    def test_one_policy_from_two_threads(self):
+        p = nlinkrl.load_policy(model("ppo_2link.pt"))
+        rng = np.random.default_rng(0)
+        batches = [rng.uniform(-0.05, 0.05, size=(int(rng.integers(1, 40)), 6)) for _ in range(400)]
+        want = [p(b) for b in batches]
+        got = [None] * len(batches)
+
+        def work(i):
+            for j in range(i, len(batches), 2):
+                got[j] = p(batches[j])
+
+        self.run_threads(work)
+        for g, w in zip(got, want):
+            np.testing.assert_array_equal(g, w)
+
+    def test_one_env_from_two_threads(self):
+        env = nlinkrl.VectorEnv(links=2, num_envs=64, seed=1, time_limit=False, autoreset_mode="disabled")
+        ref = nlinkrl.VectorEnv(links=2, num_envs=64, seed=1, time_limit=False, autoreset_mode="disabled")
+        env.reset(), ref.reset()
+        self.run_threads(lambda i: [env.step(np.zeros(64)) for _ in range(200)])
+        for _ in range(400):
+            want = ref.step(np.zeros(64))[0]
+        np.testing.assert_array_equal(env.episode_steps, np.full(64, 400))  # no step lost
+        np.testing.assert_array_equal(env.states, want)
+
+
+class ArgumentHandling(unittest.TestCase):
+    """One line, the right type; nothing accepted in silence."""
+
+    def check(self, fn, kind=ValueError):
+        with self.assertRaises(kind) as c:
+            fn()
+        message = str(c.exception)
+        self.assertTrue(message)
+        self.assertNotIn("\n", message)
+        return message
+
+    def test_wrong_types_are_one_line_type_errors(self):
+        env = nlinkrl.VectorEnv(links=1, num_envs=3)
+        env.reset()
+        p = nlinkrl.load_policy(model("ppo_1link.pt"))
+        for fn in (lambda: nlinkrl.VectorEnv(num_envs=2.5), lambda: nlinkrl.VectorEnv(num_envs="4"),
+                   lambda: nlinkrl.VectorEnv(num_envs=True), lambda: nlinkrl.VectorEnv(links=1.0),
+                   lambda: nlinkrl.VectorEnv(seed=1.5), lambda: nlinkrl.VectorEnv(substeps=True),
+                   lambda: env.step("a"), lambda: env.step(None), lambda: env.step(np.array([1, 2, 3], dtype=object)),
+                   lambda: env.step(np.array([1j, 0, 0])), lambda: nlinkrl.load_policy(None),
+                   lambda: nlinkrl.load_policy(3), lambda: nlinkrl.load_policy(model("ppo_1link.pt"), torchscript=1),
+                   lambda: p("abc"), lambda: env.set_assistance("ab"), lambda: env.reset(options=[1])):
+            self.assertIsInstance(self.check(fn, TypeError), str)
+        self.assertTrue(issubclass(nlinkrl.ArgumentTypeError, ValueError))
+
+    def test_out_of_range(self):
+        self.assertIn("links", self.check(lambda: nlinkrl.VectorEnv(links=2 ** 40)))
+        self.assertIn("num_envs", self.check(lambda: nlinkrl.VectorEnv(num_envs=2 ** 70)))
+        self.assertIn("x_init", self.check(lambda: nlinkrl.VectorEnv(x_init=1e308)))
+        self.assertIn("x_init", self.check(lambda: nlinkrl.VectorEnv(x_init=float("inf"))))
+        self.check(lambda: nlinkrl.VectorEnv(gravity=float("nan")))
+
+    def test_masked_arrays_refused(self):
+        env = nlinkrl.VectorEnv(links=1, num_envs=3)
+        env.reset()
+        masked = np.ma.masked_array([0.1, 5.0, 0.1], mask=[False, True, False])
+        self.assertIn("masked", self.check(lambda: env.step(masked), TypeError))
+        p = nlinkrl.load_policy(model("ppo_1link.pt"))
+        self.check(lambda: p(np.ma.masked_array(np.zeros((2, 4)), mask=True)), TypeError)
+
+    def test_numpy_integers_accepted(self):
+        env = nlinkrl.VectorEnv(links=np.int64(2), num_envs=np.int32(3), seed=np.uint64(7))
+        self.assertEqual((env.links, env.num_envs), (2, 3))
+
+    def test_policy_paths_nan_states_and_clamped_forces(self):
+        import pathlib
+        path = pathlib.Path(model("ppo_1link.pt"))
+        fast, slow = nlinkrl.load_policy(path), nlinkrl.load_policy(path, torchscript=True)
+        self.assertEqual(fast.path, str(path))
+        self.assertIn("finite", self.check(lambda: fast(np.array([0.0, np.nan, 0.0, 0.0]))))
+        self.assertIn("finite", self.check(lambda: slow(np.array([[0.0, 0.0, np.inf, 0.0]]))))
+        # Far outside anything trained on, the TorchScript module's output is clamped too.
+        huge = np.array([[1e6, -1e6, 1e6, 1e6], [-1e6, 1e6, -1e6, -1e6]])
+        for p in (fast, slow):
+            self.assertTrue(np.all(np.abs(p(huge)) <= p.force_max), p(huge))
+
+    def test_step_after_close(self):
+        env = nlinkrl.VectorEnv(links=1, num_envs=2)
+        env.reset()
+        env.close()
+        self.assertIn("closed", self.check(lambda: env.step(np.zeros(2))))
+        self.assertIn("closed", self.check(lambda: env.reset()))
 
 
 def main():
