@@ -7,7 +7,12 @@ C++ figure of the same round (the machine is shared: its speed drifts between ru
 Rates are copy-steps (one copy advanced by 0.02 s) per second of the thread's CPU time, the
 clock Google Benchmark's rate counters use, so the ratios compare like with like.
 
-  PYTHONPATH=build/python /usr/bin/python3 tools/bench_python.py --nlinkrl build/nlinkrl [--links 1] [--runs 5]"""
+  PYTHONPATH=build/python /usr/bin/python3 tools/bench_python.py --nlinkrl build/nlinkrl [--links 1] [--runs 5]
+
+--gymnasium (Gymnasium and SB3 importable, e.g. from ../shared/thirdparty/python): SB3's
+collect_rollouts on nlinkrl.sb3.VecEnv against SB3 on the numpy reference env (64 copies),
+gymnasium.make_vec's next-step env at 1024 copies against `nlinkrl bench env`, and one
+gymnasium.make env against the reference's CartPendulum."""
 import argparse
 import json
 import os
@@ -108,14 +113,133 @@ def cpp_rates(binary, links, min_time):
     return rates
 
 
+def make_vec_rate(links, copies, seconds):
+    """gymnasium.make_vec(..., vectorization_mode="vector_entry_point"), next-step autoreset."""
+    import gymnasium
+    env = gymnasium.make_vec("nlinkrl/CartPendulum-v0", num_envs=copies, links=links,
+                             vectorization_mode="vector_entry_point")
+    env.reset(seed=1)
+    actions = np.random.default_rng(7).uniform(-1, 1, size=(256, copies, 1))
+    row = [0]
+
+    def step():
+        env.step(actions[row[0]])
+        row[0] = (row[0] + 1) & 255
+
+    return timed(step, copies, seconds)
+
+
+def single_env_rates(links, seconds):
+    """Steps per CPU second of gymnasium.make's env (with its default wrappers) and of the
+    reference's numpy CartPendulum, random actions, reset at episode ends."""
+    import gymnasium
+    env = gymnasium.make("nlinkrl/CartPendulum-v0", links=links)
+    env.reset(seed=1)
+    actions = np.random.default_rng(7).uniform(-1, 1, size=(256, 1)).astype(np.float32)
+    row = [0]
+
+    def step():
+        _, _, te, tr, _ = env.step(actions[row[0]])
+        if te or tr:
+            env.reset()
+        row[0] = (row[0] + 1) & 255
+
+    ours = timed(step, 1, seconds)
+    theirs = numpy_objects_rate(links, 1, seconds)
+    return ours, theirs
+
+
+class _ReferenceGymEnv:
+    """The reference's numpy CartPendulum as a gymnasium.Env (for SB3 on it)."""
+
+    @staticmethod
+    def make(links, seed):
+        import gymnasium
+
+        class Env(gymnasium.Env):
+            def __init__(self):
+                self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (2 * links + 2,), np.float32)
+                self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (1,), np.float32)
+                self.env = ref.CartPendulum(np.random.default_rng(seed), links)
+
+            def reset(self, *, seed=None, options=None):
+                super().reset(seed=seed)
+                return self.env.reset().astype(np.float32), {}
+
+            def step(self, action):
+                obs, r, te, tr = self.env.step(float(np.asarray(action).reshape(-1)[0]))
+                return obs.astype(np.float32), float(r), bool(te), bool(tr), {}
+
+        return Env()
+
+
+def sb3_collect_rates(links, copies, seconds):
+    """Copy-steps per CPU second of SB3's PPO.collect_rollouts on nlinkrl.sb3.VecEnv and on a
+    DummyVecEnv of the reference's numpy env (the same policy network, one thread)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import CallbackList
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    import nlinkrl.sb3
+    torch.set_num_threads(1)
+    rates = []
+    for venv in (nlinkrl.sb3.VecEnv(links=links, num_envs=copies, seed=1),
+                 DummyVecEnv([lambda i=i: _ReferenceGymEnv.make(links, i) for i in range(copies)])):
+        n_steps = max(8, 2048 // copies)
+        model = PPO("MlpPolicy", venv, n_steps=n_steps, batch_size=64, seed=1, device="cpu")
+        model._setup_learn(10 ** 9, CallbackList([]))
+        cb = CallbackList([])
+        cb.init_callback(model)
+        n, t0 = 0, time.thread_time()
+        while time.thread_time() - t0 < seconds:
+            model.collect_rollouts(model.env, cb, model.rollout_buffer, n_rollout_steps=n_steps)
+            n += n_steps * copies
+        rates.append(n / (time.thread_time() - t0))
+    return rates
+
+
+def gym_main(a):
+    """--gymnasium: the Gymnasium/SB3 figures of docs/python.md (needs them importable)."""
+    rows = []
+    for run in range(a.runs):
+        cpp = cpp_rates(a.nlinkrl, a.links, a.seconds / 3)[1024]
+        vec = make_vec_rate(a.links, 1024, a.seconds)
+        single, ref_single = single_env_rates(a.links, a.seconds)
+        sb3_ours, sb3_ref = sb3_collect_rates(a.links, 64, a.seconds * 2)
+        rows.append(dict(cpp_1024=cpp, make_vec_1024=vec, single=single, ref_single=ref_single,
+                         sb3_ours_64=sb3_ours, sb3_ref_64=sb3_ref))
+        print(f"run {run + 1}/{a.runs} done", file=sys.stderr)
+    med = {k: statistics.median(r[k] for r in rows) for k in rows[0]}
+    r_vec = [r["make_vec_1024"] / r["cpp_1024"] for r in rows]
+    r_single = [r["single"] / r["ref_single"] for r in rows]
+    r_sb3 = [r["sb3_ours_64"] / r["sb3_ref_64"] for r in rows]
+    if a.json:
+        print(json.dumps({"links": a.links, "runs": a.runs, "median": med, "runs_raw": rows}))
+        return
+    f = lambda lst: f"{statistics.median(lst):.2f}× ({min(lst):.2f}–{max(lst):.2f})"  # noqa: E731
+    print(f"{a.links} link(s), {a.runs} interleaved runs, copy-steps per CPU second (medians; ratio: median of per-run ratios)")
+    print("| what | nlinkrl | against | ratio |")
+    print("|---|---|---|---|")
+    print(f"| SB3 collect_rollouts, 64 copies | {med['sb3_ours_64'] / 1e3:.3g} k/s (nlinkrl.sb3.VecEnv) | "
+          f"{med['sb3_ref_64'] / 1e3:.3g} k/s (DummyVecEnv of the numpy reference env) | {f(r_sb3)} |")
+    print(f"| make_vec next-step, 1024 copies | {med['make_vec_1024'] / 1e6:.3g} M/s | "
+          f"{med['cpp_1024'] / 1e6:.3g} M/s (`nlinkrl bench env`) | {f(r_vec)} |")
+    print(f"| gymnasium.make, one env | {med['single'] / 1e3:.3g} k/s | "
+          f"{med['ref_single'] / 1e3:.3g} k/s (numpy reference CartPendulum) | {f(r_single)} |")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--gymnasium", action="store_true", help="the Gymnasium / SB3 figures instead")
     ap.add_argument("--nlinkrl", default=os.path.join(ROOT, "build", "nlinkrl"))
     ap.add_argument("--links", type=int, default=1, choices=sorted(ref.TASKS))
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--seconds", type=float, default=1.0, help="CPU seconds per measurement")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
+    if a.gymnasium:
+        return gym_main(a)
     copies_list = (1, 64, 1024)
     rows = {k: [] for k in ("cpp", "python", "numpy_batched", "numpy_objects")}
     for run in range(a.runs):
