@@ -442,7 +442,7 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
     return TrainConfig::from_toml_string(fixed.str(), spec);
   };
   for (const int links : {2, 3}) {
-    const std::string spec = fmt::format("{}/tools/experiments/robust_heldout_{}link.toml", NLINKRL_SOURCE_DIR, links);
+    const std::string spec = fmt::format("{}/tools/experiments/robust/history/robust_heldout_{}link.toml", NLINKRL_SOURCE_DIR, links);
     INFO(spec);
     CHECK(fixed_of(spec).to_toml() ==
           TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_round2.toml"}, links).to_toml());
@@ -450,12 +450,12 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
   CHECK(robust.eval.confirm_hard_starts);
   CHECK(robust.eval.confirm_x_init == 0.0625);
   CHECK(robust.attempts == 4);
-  CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_round4_heldout.toml").to_toml() ==
+  CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust/robust_round4_heldout.toml").to_toml() ==
         robust.to_toml());
   {  // round 4's choice on seeds 1000-1039: 3 attempts there
     TrainConfig chosen = robust;
     chosen.attempts = 3;
-    CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_round4_box0625_seeds1000.toml").to_toml() ==
+    CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust/history/robust_round4_box0625_seeds1000.toml").to_toml() ==
           chosen.to_toml());
   }
   // Round 3, kept as presets/robust_round3.toml, as held out on 5000-5099 (with the pool
@@ -463,16 +463,16 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
   const TrainConfig round3 = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_round3.toml"}, 3);
   CHECK(round3.eval.confirm_x_init == 0);
   CHECK(round3.attempts == 3);
-  CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_round3_confirm_pool.toml").to_toml() ==
+  CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust/history/robust_round3_confirm_pool.toml").to_toml() ==
         round3.to_toml());
   {
     TrainConfig before = round3;
     before.eval.confirm_hard_starts = false;
-    CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_round3_heldout.toml").to_toml() ==
+    CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust/history/robust_round3_heldout.toml").to_toml() ==
           before.to_toml());
   }
   {  // presets/robust_4link_round1.toml and the 4-link sweep it was measured with (docs/robust.md).
-    const std::string spec = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_4link_2m_gamma0995.toml";
+    const std::string spec = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust/history/robust_4link_2m_gamma0995.toml";
     std::ostringstream fixed;
     fixed << *toml::parse_file(spec)["fixed"].as_table();
     const TrainConfig four = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_4link_round1.toml"});
@@ -502,7 +502,7 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
     round1.attempts = 2;
     CHECK(round1.to_toml() == four.to_toml());
     for (const char* block : {"1000", "7000", "7020"})
-      CHECK(fixed_of(fmt::format("{}/tools/experiments/robust_4link_round2_seeds{}.toml", NLINKRL_SOURCE_DIR, block)).to_toml() ==
+      CHECK(fixed_of(fmt::format("{}/tools/experiments/robust/robust_4link_round2_seeds{}.toml", NLINKRL_SOURCE_DIR, block)).to_toml() ==
             four.to_toml());
   }
   {  // presets/robust_2link_round1.toml: the study's trial 23 (the seeds-1000 sweep) with the
@@ -511,14 +511,14 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
     CHECK(two.model.links == 2);
     CHECK(two.ppo.n_steps == 1024);  // guard: not robust.toml's 2 048
     CHECK(two.eval.confirm_sets == 10);
-    const std::string trial = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_2link_heldout.toml";
+    const std::string trial = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust/history/robust_2link_heldout.toml";
     std::ostringstream fixed;
     fixed << *toml::parse_file(trial)["fixed"].as_table();
     TrainConfig measured = TrainConfig::from_toml_string(fixed.str(), trial);
     CHECK(measured.eval.confirm_sets == 5);
     measured.eval.confirm_sets = 10;
     CHECK(measured.to_toml() == two.to_toml());
-    const std::string second = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust_2link_seeds2000.toml";
+    const std::string second = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust/history/robust_2link_seeds2000.toml";
     std::ostringstream fixed2;
     const toml::table spec2 = toml::parse_file(second);
     fixed2 << *spec2["fixed"].as_table();
@@ -540,7 +540,7 @@ TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets loa
     round1.eval.confirm_x_init = 0.0625;
     CHECK(round1.to_toml() == two.to_toml());
     for (const char* block : {"8000", "9000"})
-      CHECK(fixed_of(fmt::format("{}/tools/experiments/robust_2link_round3_seeds{}.toml", NLINKRL_SOURCE_DIR, block)).to_toml() ==
+      CHECK(fixed_of(fmt::format("{}/tools/experiments/robust/robust_2link_round3_seeds{}.toml", NLINKRL_SOURCE_DIR, block)).to_toml() ==
             two.to_toml());
   }
   // Through the binary (which finds presets/ itself): the same run, config.toml and policy.

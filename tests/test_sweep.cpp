@@ -131,7 +131,7 @@ decay_steps = 5000
 }
 
 TEST_CASE("the four-variant Table 4 spec: time limit and integrator as axes", "[sweep]") {
-  const auto spec = SweepSpec::from_file(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/table4_variants.toml");
+  const auto spec = SweepSpec::from_file(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/history/table4_variants.toml");
   REQUIRE(spec.size() == 3 * 2 * 2 * 30);
   CHECK(spec.axis_columns() == std::vector<std::string>{"model.links", "task.time_limit", "model.integrator", "seed"});
   const auto first = spec.cell(0), last = spec.cell(spec.size() - 1);
@@ -144,7 +144,7 @@ TEST_CASE("the four-variant Table 4 spec: time limit and integrator as axes", "[
   CHECK(last.config.model.links == 3);
   CHECK(last.config.rollout_steps() == 2048);  // n_steps stays n_episode,max without a time limit
   // The baseline cell is table4_more_seeds.toml's training exactly.
-  const auto more = SweepSpec::from_file(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/table4_more_seeds.toml");
+  const auto more = SweepSpec::from_file(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/paper/table4_more_seeds.toml");
   CHECK(spec.cell(30 * 4 + 7).config.to_toml() == more.cell(30 + 7).config.to_toml());  // 2 links, seed 7
 }
 
