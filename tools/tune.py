@@ -12,7 +12,7 @@ same command again adds --trials more). Each trial samples the space file (secti
 distribution), writes OUT/trial-NNNNN/trial.toml and trains it on every seed
 (`nlinkrl train --config trial.toml --seed S --links N --out OUT/trial-NNNNN/seed-S --quiet`,
 --jobs at once). Its score, maximised, is lexicographic: successes, then fresh test sets
-passed, then fewer timesteps (see score()). docs/robust.md, section "Tuning".
+passed, then fewer timesteps (see score()). docs/robust.md, "Tuning it"; the full reference: docs/history/robust-rounds.md, "Tuning".
 Runs under Debian's /usr/bin/python3 with python3-optuna (tools/setup.sh)."""
 import argparse
 import concurrent.futures

@@ -7,7 +7,7 @@
 # Submit from the repository root (tools/tune.py is found there; or export NLINKRL_TUNE=path).
 # Re-submitting adds trials again. At the time limit Slurm's SIGTERM fails each task's running
 # trial and queues its parameters for the next run; a task killed outright leaves its trial
-# RUNNING until a later task on the same node fails it and queues it (docs/robust.md).
+# RUNNING until a later task on the same node fails it and queues it (docs/history/robust-rounds.md).
 # --cpus-per-task sets --jobs (trainings at once per task); a later --jobs in the arguments wins.
 #SBATCH --job-name=nlinkrl-tune
 #SBATCH --cpus-per-task=2
