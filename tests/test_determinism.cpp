@@ -100,7 +100,7 @@ TEST_CASE("the same training with the SSE2 and the AVX2 kernels (and AVX-512 whe
   }
   const std::string base = nlinkrl::test::fresh_dir("determinism", "widths", true);
   std::ofstream(base + "/relu.toml") << "[ppo]\nactor_layers = 3\nactor_hidden = 24\nactivation = \"relu\"\n";
-  for (const std::string& args : std::vector<std::string>{"--links 3 --seed 4 --preset robust_round2 --max-steps 12288",
+  for (const std::string& args : std::vector<std::string>{"--links 3 --seed 4 --config " NLINKRL_SOURCE_DIR "/tools/experiments/robust/history/presets/robust_round2.toml --max-steps 12288",
                                  "--links 2 --seed 1 --action discrete --max-steps 6144 --config " + base + "/relu.toml"}) {
     INFO(args);
     // AVX-512 (where the CPU has it) also runs the evaluations' dynamics eight copies at a time.

@@ -69,11 +69,11 @@ TEST_CASE("linear schedules: value x (1 - timesteps / budget), hand-worked", "[p
   CHECK(progress_remaining(40000, 80000) == 0.5);
   CHECK(progress_remaining(80000, 80000) == 0.0);
   CHECK(progress_remaining(81280, 80000) == 0.0);  // an overrun of the budget stops at 0, never below
-  CHECK(scheduled(5e-4, "linear", 0.5) == 2.5e-4);  // at half the budget the learning rate is half
-  CHECK(scheduled(0.2, "linear", 0.75) == Approx(0.15));
-  CHECK(scheduled(0.2, "linear", 0.0) == 0.0);
-  CHECK(scheduled(5e-4, "constant", 0.5) == 5e-4);  // constant: the value itself, bit for bit
-  CHECK(scheduled(0.2, "constant", 0.0) == 0.2);
+  CHECK(scheduled(5e-4, RateSchedule::kLinear, 0.5) == 2.5e-4);  // at half the budget the learning rate is half
+  CHECK(scheduled(0.2, RateSchedule::kLinear, 0.75) == Approx(0.15));
+  CHECK(scheduled(0.2, RateSchedule::kLinear, 0.0) == 0.0);
+  CHECK(scheduled(5e-4, RateSchedule::kConstant, 0.5) == 5e-4);  // constant: the value itself, bit for bit
+  CHECK(scheduled(0.2, RateSchedule::kConstant, 0.0) == 0.2);
 }
 
 TEST_CASE("the update takes the scheduled learning rate and clip range", "[ppo][schedule]") {

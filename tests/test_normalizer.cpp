@@ -15,6 +15,7 @@
 #include <toml++/toml.h>
 
 #include "cli_run.hpp"
+#include "nlinkrl/config/preset.hpp"
 #include "nlinkrl/io/checkpoint_manager.hpp"
 #include "nlinkrl/io/policy_controller.hpp"
 #include "nlinkrl/io/policy_file.hpp"
@@ -24,6 +25,7 @@
 #include "nlinkrl/rl/obs_normalizer.hpp"
 #include "nlinkrl/rl/reward_scaler.hpp"
 #include "nlinkrl/rl/running_mean_std.hpp"
+#include "nlinkrl/sweep/sweep_spec.hpp"
 #include "nlinkrl/train/trainer.hpp"
 #include "progress_rows.hpp"
 #include "temp_dir.hpp"
@@ -357,8 +359,8 @@ TEST_CASE("evaluation triggers: the paper's gate and every k rollouts above lamb
   // trigger_every without "every" would be ignored: refused.
   c.eval.trigger = "gate";
   CHECK_THROWS_WITH(c.validate(), Catch::Contains("eval.trigger_every = 3 applies only with eval.trigger = \"every\""));
-  c.eval.trigger = "sometimes";
-  CHECK_THROWS_WITH(c.validate(), Catch::Contains("eval.trigger must be gate, every or last-step"));
+  // A name outside the table cannot even be stored: the choice is an enum.
+  CHECK_THROWS_WITH(c.eval.trigger = "sometimes", Catch::Contains("must be gate, every or last-step"));
 }
 
 TEST_CASE("config layers: preset, then config file, then flags; unknown presets are one line", "[config][preset]") {
@@ -405,7 +407,7 @@ TEST_CASE("run.train_x_init widens the training resets, not the tests", "[config
   CHECK(w.task.x_init == d.task.x_init);  // the evaluation protocol's range stays the task's
   CHECK(TrainConfig::from_toml_string(w.to_toml(), "back", 1).train_x_init == 0.3);
   CHECK_THROWS_WITH(TrainConfig::from_toml_string("[run]\ntrain_x_init = -0.1\n", "t", 1),
-                    Catch::Contains("train_x_init must be in 0..10"));
+                    Catch::Contains("run.train_x_init must be in 0..10"));
   CHECK_THROWS_WITH(TrainConfig::from_toml_string("[run]\ntrain_x_init = nan\n", "t", 1),
                     Catch::Contains("train_x_init"));
   // Through the trainer: the task's own range given explicitly is the default run bit for bit;
@@ -424,129 +426,45 @@ TEST_CASE("run.train_x_init widens the training resets, not the tests", "[config
   CHECK(TrainConfig::from_toml_file(dir + "/wide/config.toml").train_x_init == 0.6);  // recorded in the run
 }
 
-TEST_CASE("presets/paper.toml is the default bit for bit; the robust presets load and match their sweeps", "[config][preset][train]") {
-  const std::string dir = test::fresh_dir("norm", "paper", true);
+TEST_CASE("presets: paper is the default bit for bit; robust selects its values by --links", "[config][preset][train]") {
   for (const int links : {1, 3}) {
-    const TrainConfig p = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/paper.toml"}, links);
+    const TrainConfig p = config_from_layers(preset_layers("paper", links), links);
     CHECK(p.to_toml() == TrainConfig::defaults(links).to_toml());
   }
-  const TrainConfig robust = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust.toml"}, 3);
-  CHECK(robust.ppo.normalize_obs);
-  CHECK(robust.eval.trigger == "every");
-  CHECK(robust.eval.confirm_sets == 10);
-  // The held-out sweeps run the preset's values (a sweep spec has no preset): they must not drift.
-  // Round 2's (kept as presets/robust_round2.toml) ran on 2 and 3 links, rounds 3 and 4 on 3.
-  const auto fixed_of = [](const std::string& spec) {
-    std::ostringstream fixed;
-    fixed << *toml::parse_file(spec)["fixed"].as_table();
-    return TrainConfig::from_toml_string(fixed.str(), spec);
-  };
-  for (const int links : {2, 3}) {
-    const std::string spec = fmt::format("{}/tools/experiments/robust/history/robust_heldout_{}link.toml", NLINKRL_SOURCE_DIR, links);
-    INFO(spec);
-    CHECK(fixed_of(spec).to_toml() ==
-          TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_round2.toml"}, links).to_toml());
+  // Each N gets its own values over the shared ones (anchors from presets/robust.toml).
+  const TrainConfig two = config_from_layers(preset_layers("robust", 2), 2);
+  const TrainConfig three = config_from_layers(preset_layers("robust", 3), 3);
+  const TrainConfig four = config_from_layers(preset_layers("robust", 4), 4);
+  for (const TrainConfig* c : {&two, &three, &four}) {
+    CHECK(c->ppo.normalize_obs);
+    CHECK(c->eval.trigger == EvalTrigger::kEvery);
+    CHECK(c->eval.confirm_sets == 10);
   }
-  CHECK(robust.eval.confirm_hard_starts);
-  CHECK(robust.eval.confirm_x_init == 0.0625);
-  CHECK(robust.attempts == 4);
-  CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust/robust_round4_heldout.toml").to_toml() ==
-        robust.to_toml());
-  {  // round 4's choice on seeds 1000-1039: 3 attempts there
-    TrainConfig chosen = robust;
-    chosen.attempts = 3;
-    CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust/history/robust_round4_box0625_seeds1000.toml").to_toml() ==
-          chosen.to_toml());
-  }
-  // Round 3, kept as presets/robust_round3.toml, as held out on 5000-5099 (with the pool
-  // confirmation) and on 4000-4099 (before it).
-  const TrainConfig round3 = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_round3.toml"}, 3);
-  CHECK(round3.eval.confirm_x_init == 0);
-  CHECK(round3.attempts == 3);
-  CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust/history/robust_round3_confirm_pool.toml").to_toml() ==
-        round3.to_toml());
-  {
-    TrainConfig before = round3;
-    before.eval.confirm_hard_starts = false;
-    CHECK(fixed_of(std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust/history/robust_round3_heldout.toml").to_toml() ==
-          before.to_toml());
-  }
-  {  // presets/robust_4link_round1.toml and the 4-link sweep it was measured with (docs/robust.md).
-    const std::string spec = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust/history/robust_4link_2m_gamma0995.toml";
-    std::ostringstream fixed;
-    fixed << *toml::parse_file(spec)["fixed"].as_table();
-    const TrainConfig four = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_4link_round1.toml"});
-    CHECK(four.model.links == 4);
-    CHECK(four.ppo.gamma != robust.ppo.gamma);  // the one PPO value it changes
-    CHECK(TrainConfig::from_toml_string(fixed.str(), spec).to_toml() == four.to_toml());
-  }
-  {  // presets/robust_4link.toml (round 2): round 1 with five values changed, and
-     // the [fixed] of the held-out sweeps it was measured with ("4 links, round 2").
-    const TrainConfig four = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_4link.toml"});
-    TrainConfig round1 = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_4link_round1.toml"});
-    CHECK(four.ppo.log_std_init == -1.0);
-    CHECK(four.eval.confirm_sets == 10);
-    CHECK(four.eval.confirm_hard_starts);
-    CHECK(four.eval.confirm_x_init == 0.0);  // the tests' box, not robust's 1.25x
-    CHECK(four.hard_starts == 0.25);
-    CHECK(four.attempts == 2);
-    CHECK(round1.ppo.log_std_init == 0.0);  // guard: these are the values round 2 changed
-    CHECK(round1.eval.confirm_sets == 5);
-    CHECK_FALSE(round1.eval.confirm_hard_starts);
-    CHECK(round1.hard_starts == 0.0);
-    CHECK(round1.attempts == 1);
-    round1.ppo.log_std_init = -1.0;
-    round1.eval.confirm_sets = 10;
-    round1.eval.confirm_hard_starts = true;
-    round1.hard_starts = 0.25;
-    round1.attempts = 2;
-    CHECK(round1.to_toml() == four.to_toml());
-    for (const char* block : {"1000", "7000", "7020"})
-      CHECK(fixed_of(fmt::format("{}/tools/experiments/robust/robust_4link_round2_seeds{}.toml", NLINKRL_SOURCE_DIR, block)).to_toml() ==
-            four.to_toml());
-  }
-  {  // presets/robust_2link_round1.toml: the study's trial 23 (the seeds-1000 sweep) with the
-     // seeds-2000 sweep's 10 confirmation sets (its axis runs 5 and 10).
-    const TrainConfig two = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_2link_round1.toml"});
-    CHECK(two.model.links == 2);
-    CHECK(two.ppo.n_steps == 1024);  // guard: not robust.toml's 2 048
-    CHECK(two.eval.confirm_sets == 10);
-    const std::string trial = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust/history/robust_2link_heldout.toml";
-    std::ostringstream fixed;
-    fixed << *toml::parse_file(trial)["fixed"].as_table();
-    TrainConfig measured = TrainConfig::from_toml_string(fixed.str(), trial);
-    CHECK(measured.eval.confirm_sets == 5);
-    measured.eval.confirm_sets = 10;
-    CHECK(measured.to_toml() == two.to_toml());
-    const std::string second = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust/history/robust_2link_seeds2000.toml";
-    std::ostringstream fixed2;
-    const toml::table spec2 = toml::parse_file(second);
-    fixed2 << *spec2["fixed"].as_table();
-    TrainConfig measured2 = TrainConfig::from_toml_string(fixed2.str(), second);
-    CHECK(spec2["axis"][0]["key"].value<std::string>() == "eval.confirm_sets");
-    CHECK(spec2["axis"][0]["values"][1].value<int64_t>() == 10);
-    measured2.eval.confirm_sets = 10;
-    CHECK(measured2.to_toml() == two.to_toml());
-  }
-  {  // presets/robust_2link.toml (round 3): round 1 with two values changed, and the [fixed] of
-     // both held-out sweeps it was measured with (docs/robust.md, "2 links, round 3").
-    const TrainConfig two = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_2link.toml"});
-    TrainConfig round1 = TrainConfig::from_toml_files({std::string(NLINKRL_SOURCE_DIR) + "/presets/robust_2link_round1.toml"});
-    CHECK(two.ppo.log_std_init == -1.0);
-    CHECK(two.eval.confirm_x_init == 0.0625);
-    CHECK(round1.ppo.log_std_init == 0.0);  // guard: the two values are the ones round 3 changed
-    CHECK(round1.eval.confirm_x_init == 0.0);
-    round1.ppo.log_std_init = -1.0;
-    round1.eval.confirm_x_init = 0.0625;
-    CHECK(round1.to_toml() == two.to_toml());
-    for (const char* block : {"8000", "9000"})
-      CHECK(fixed_of(fmt::format("{}/tools/experiments/robust/robust_2link_round3_seeds{}.toml", NLINKRL_SOURCE_DIR, block)).to_toml() ==
-            two.to_toml());
-  }
-  // Through the binary (which finds presets/ itself): the same run, config.toml and policy.
-  REQUIRE(test::run_cli("train --preset paper --seed 4 --max-steps 2560 --quiet --out " + dir + "/p").code == 0);
-  REQUIRE(test::run_cli("train --seed 4 --max-steps 2560 --quiet --out " + dir + "/d").code == 0);
-  CHECK(test::read_text(dir + "/p/config.toml") == test::read_text(dir + "/d/config.toml"));
-  CHECK(data_rows(dir + "/p") == data_rows(dir + "/d"));
-  CHECK(test::read_text(dir + "/p/policy.pt") == test::read_text(dir + "/d/policy.pt"));
+  CHECK(two.ppo.n_steps == 1024);
+  CHECK(two.max_steps == 300000);
+  CHECK(three.attempts == 4);
+  CHECK(three.eval.confirm_x_init == 0.0625);
+  CHECK(four.ppo.gamma == 0.995);
+  CHECK(four.max_steps == 2000000);
+  CHECK(two.to_toml() != three.to_toml());  // the tables differ: the selection can fail
+  CHECK(three.to_toml() != four.to_toml());
+  CHECK_THROWS_WITH(preset_layers("robust", 1), "preset 'robust' has values for 2, 3, 4 links, not for 1 (--links)");
+  CHECK_THROWS_WITH(preset_layers("robust", 5), Catch::Contains("not for 5"));
+  // The frozen settings of earlier rounds still load as config files.
+  const std::string history = std::string(NLINKRL_SOURCE_DIR) + "/tools/experiments/robust/history/presets/";
+  CHECK(TrainConfig::from_toml_files({history + "robust_round3.toml"}, 3).attempts == 3);
+
+  // A sweep that names the preset runs, cell for cell, what `train --preset robust` runs.
+  const std::string dir = test::fresh_dir("norm", "preset-sweep", true);
+  std::ofstream(dir + "/spec.toml") << "[sweep]\npreset = \"robust\"\ncases = 1\nfirst_seed = 7\n"
+                                       "[[axis]]\nkey = \"links\"\nvalues = [2, 4]\n";
+  const SweepSpec spec = SweepSpec::from_file(dir + "/spec.toml");
+  TrainConfig seeded = two;
+  seeded.seed = 7;
+  CHECK(spec.cell(0).config.to_toml() == seeded.to_toml());
+  seeded = four;
+  seeded.seed = 7;
+  CHECK(spec.cell(1).config.to_toml() == seeded.to_toml());
+  std::ofstream(dir + "/bad.toml") << "[sweep]\npreset = \"nosuch\"\ncases = 1\n";
+  CHECK_THROWS_WITH(SweepSpec::from_file(dir + "/bad.toml"), Catch::Contains("unknown preset 'nosuch'"));
 }

@@ -16,6 +16,11 @@ namespace nlinkrl::cli {
 
 using Runner = std::function<int()>;
 
+// `train --help-all` (main() sees it before the flags are made): every flag in --help.
+void set_show_all_flags(bool all);
+bool show_all_flags();
+
+void add_options(CLI::App& root, Runner& run);
 void add_simulate(CLI::App& root, Runner& run);
 void add_bench(CLI::App& root, Runner& run);
 void add_train(CLI::App& root, Runner& run);
@@ -64,8 +69,5 @@ struct ScriptResult {
 // Runs /usr/bin/python3 SCRIPT ARGS... without a shell (arguments are passed as they are);
 // UserError when Python is missing or cannot be started.
 ScriptResult run_python_script(const std::string& script, const std::vector<std::string>& args);
-// The file of `train --preset NAME`: presets/NAME.toml ($NLINKRL_PRESETS, else beside the
-// binary or the source tree); UserError naming the presets there for an unknown one.
-std::string find_preset(const std::string& name);
 
 }  // namespace nlinkrl::cli

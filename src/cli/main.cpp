@@ -104,7 +104,9 @@ int main(int argc, char** argv) {
   CLI::App app{"nlinkrl: PPO with curriculum learning for N-link inverted pendulums on a cart"};
   app.require_subcommand(1);
   cli::Runner run;
+  cli::set_show_all_flags(std::any_of(argv, argv + argc, [](const char* a) { return std::strcmp(a, "--help-all") == 0; }));
   cli::add_train(app, run);
+  cli::add_options(app, run);
   cli::add_eval(app, run);
   cli::add_zone(app, run);
   cli::add_animate(app, run);

@@ -1,11 +1,16 @@
 // nlinkrl train: PPO (+ curriculum) until the evaluation passes or the budget is spent.
 #include <filesystem>
+#include <map>
+#include <optional>
 #include <memory>
+#include <vector>
 
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
 #include "commands.hpp"
+#include "nlinkrl/config/preset.hpp"
+#include "nlinkrl/config/settings.hpp"
 #include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/train/trainer.hpp"
 #include "nlinkrl/util/error.hpp"
@@ -13,18 +18,15 @@
 namespace nlinkrl::cli {
 namespace {
 
+// The flags that are not settings; the settings' own flags are made from the table
+// (config/settings.hpp) and keep the user's text until it is applied over the config.
 struct TrainFlags {
-  ModelOptions model;  // only the flags given are applied over the config
   int links = 1;
-  std::uint64_t seed = 0;
-  std::string out, action, config_file, preset, resume, test_error, time_limit;
-  std::string normalize_obs, normalize_reward, eval_trigger, confirm_hard_starts, eval_after_update;
-  int eval_every = 1, confirm_sets = 0;
-  long eval_min_steps = 0;
-  long max_steps = 0;
-  int copies = 1, threads = 1, attempts = 1;
-  double train_x_init = 0, hard_starts = 0, confirm_x_init = 0;
-  CurriculumConfig cl;
+  std::string out, config_file, preset, resume;
+  std::vector<std::string> sets;  // --set section.key=value
+  std::map<std::string, std::string> texts;  // flag -> the text given
+  std::map<std::string, bool> switches;      // switch flags given alone
+  int threads = 1;
   bool quiet = false;
 };
 
@@ -77,41 +79,33 @@ TrainConfig resumed_config(const TrainFlags& f, const CLI::App& app) {
   return c;
 }
 
-// The flags the user gave, over the config (each only if given).
+// The flags the user gave over the config (each only if given), then --set, in order.
 void apply_flags(TrainConfig& c, const TrainFlags& f, const CLI::App& app) {
-  const auto given = [&app](const char* name) { return app.count(name) > 0; };
-  if (given("--seed")) c.seed = f.seed;
-  if (given("--action")) c.action = f.action;
-  if (given("--max-steps")) c.max_steps = f.max_steps;
-  if (given("--copies")) c.copies = f.copies;
-  if (given("--attempts")) c.attempts = f.attempts;
-  if (given("--hard-starts")) c.hard_starts = f.hard_starts;
-  if (given("--train-x-init")) c.train_x_init = f.train_x_init;
-  if (given("--test-error")) c.eval.test_error = f.test_error;
-  c.model = model_options_with_flags(c.model, f.model, app);
-  if (given("--time-limit")) c.task.time_limit = f.time_limit == "on";
-  if (given("--normalize-obs")) c.ppo.normalize_obs = f.normalize_obs == "on";
-  if (given("--normalize-reward")) c.ppo.normalize_reward = f.normalize_reward == "on";
-  if (given("--eval-trigger")) c.eval.trigger = f.eval_trigger;
-  if (given("--eval-every")) c.eval.trigger_every = f.eval_every;
-  if (given("--eval-min-steps")) c.eval.min_steps_between = f.eval_min_steps;
-  if (given("--eval-after-update")) c.eval.after_update = f.eval_after_update == "on";
-  if (given("--confirm-sets")) c.eval.confirm_sets = f.confirm_sets;
-  if (given("--confirm-x-init")) c.eval.confirm_x_init = f.confirm_x_init;
-  if (given("--confirm-hard-starts")) c.eval.confirm_hard_starts = f.confirm_hard_starts == "on";
-  CurriculumConfig& cl = c.curriculum;
-  if (given("--cl-values")) cl.values = f.cl.values;
-  if (given("--cl-schedule")) cl.schedule = f.cl.schedule;
-  if (given("--cl-decay-steps")) cl.decay_steps = f.cl.decay_steps;
-  if (given("--cl-function")) cl.function = f.cl.function;
-  if (given("--cl-factor")) cl.factor = f.cl.factor;
-  if (given("--cl-damping")) cl.damping = f.cl.damping;
-  if (given("--cl-adaptive")) cl.adaptive = true;
-  if (given("--cl-min-step")) cl.adaptive_params.min_step = f.cl.adaptive_params.min_step;
-  if (given("--cl-max-step")) cl.adaptive_params.max_step = f.cl.adaptive_params.max_step;
-  if (given("--cl-floor")) cl.adaptive_params.floor = f.cl.adaptive_params.floor;
+  const std::string integrator_before = c.model.integrator;
+  for (const Setting& s : settings(c)) {
+    if (!*s.flag || app.count(s.flag) == 0) continue;
+    if (s.switch_flag) set_from_text(s, "true", s.flag);
+    else set_from_text(s, f.texts.at(s.flag), s.flag);
+  }
+  // Substeps recorded for another integrator are that integrator's: take the new one's default.
+  if (app.count("--integrator") && c.model.integrator != integrator_before && !app.count("--substeps"))
+    c.model.substeps = 0;
+  for (const std::string& assignment : f.sets) {
+    const auto eq = assignment.find('=');
+    const std::string key = assignment.substr(0, eq);
+    if (eq == std::string::npos || key.empty())
+      throw UserError(fmt::format("--set '{}': expected section.key=value", assignment));
+    bool found = false;
+    for (const Setting& s : settings(c))
+      if (s.name() == key) {
+        set_from_text(s, assignment.substr(eq + 1), "--set " + key);
+        found = true;
+      }
+    if (!found) throw UserError(fmt::format("--set: unknown setting '{}' (`nlinkrl options` lists them)", key));
+  }
+  reject_ignored_model_flags(c.model, app);
   const auto opt = [&app](const char* name) { return app.get_option(name); };
-  reject_ignored_curriculum_flags(cl, opt("--cl-decay-steps"), {opt("--cl-function"), opt("--cl-factor")},
+  reject_ignored_curriculum_flags(c.curriculum, opt("--cl-decay-steps"), {opt("--cl-function"), opt("--cl-factor")},
                                   {opt("--cl-min-step"), opt("--cl-max-step"), opt("--cl-floor")},
                                   {opt("--cl-damping"), opt("--cl-adaptive")});
 }
@@ -122,12 +116,16 @@ int run_train(const TrainFlags& f, const CLI::App& app) {
   if (!f.resume.empty()) {
     c = resumed_config(f, app);
   } else {
-    // The layers in order: preset, config file, then the flags.
-    std::vector<std::string> layers;
-    if (!f.preset.empty()) layers.push_back(find_preset(f.preset));
-    if (!f.config_file.empty()) layers.push_back(f.config_file);
-    c = layers.empty() ? TrainConfig::defaults(f.links)
-                       : TrainConfig::from_toml_files(layers, app.count("--links") ? f.links : 0);
+    // The layers in order: preset (its values for this N), config file, then the flags.
+    std::vector<ConfigLayer> layers;
+    std::optional<ConfigLayer> file;
+    if (!f.config_file.empty()) file = config_file_layer(f.config_file);
+    int links = app.count("--links") ? f.links : 1;
+    if (!app.count("--links") && file)
+      if (const auto* n = file->table.at_path("model.links").node()) links = n->value<int>().value_or(1);
+    if (!f.preset.empty()) layers = preset_layers(f.preset, links);
+    if (file) layers.push_back(*file);
+    c = layers.empty() ? TrainConfig::defaults(f.links) : config_from_layers(layers, app.count("--links") ? f.links : 0);
   }
   apply_flags(c, f, app);
   std::string dir = f.resume.empty() ? f.out : f.resume;
@@ -140,86 +138,54 @@ int run_train(const TrainFlags& f, const CLI::App& app) {
 
 }  // namespace
 
+// A setting's flag line: its help, then its range or choices and the default without a preset.
+std::string flag_help(const Setting& s) {
+  std::string extra = s.range_text();
+  if (std::holds_alternative<bool*>(s.ptr) && !s.switch_flag) extra = "on or off";
+  const std::string value = value_text(s);
+  if (!s.switch_flag) extra += (extra.empty() ? "" : "; ") + std::string("default ") + value;
+  return extra.empty() ? s.help : fmt::format("{} ({})", s.help, extra);
+}
+
+// What the flag takes, for the help's second column.
+std::string flag_type(const Setting& s) {
+  if (const auto* c = std::get_if<ChoiceRef>(&s.ptr)) {
+    std::string names;
+    for (const auto& n : c->names()) names += (names.empty() ? "" : "|") + n;
+    return names;
+  }
+  if (std::holds_alternative<bool*>(s.ptr)) return "on|off";
+  const std::string t = s.type_name();
+  return t == "number" ? "X" : t == "integer" ? "N" : "TEXT";
+}
+
 void add_train(CLI::App& root, Runner& run) {
   auto f = std::make_shared<TrainFlags>();
   auto* app = root.add_subcommand("train", "train a PPO controller (paper 2.2-2.5); writes a run directory");
-  app->add_option("--links", f->links, "number of pendulum links N")->capture_default_str();
-  app->add_option("--seed", f->seed, "seed of initial states, network init and sampling")->capture_default_str();
-  app->add_option("--out", f->out, "run directory (default runs/<links>link_seed<S>)");
-  app->add_option("--action", f->action, "continuous | discrete (default continuous)")
-      ->check(CLI::IsMember({"continuous", "discrete"}));
-  app->add_option("--max-steps", f->max_steps, "training budget in timesteps (default n_learn)");
-  app->add_option("--copies", f->copies, "environment copies stepped together (default 1)");
-  app->add_option("--attempts", f->attempts,
-                  "trainings from fresh seeds until one passes, each with the whole budget, in "
-                  "<out>/attempt_<a>/ (1: one training, the paper; default)");
-  app->add_option("--hard-starts", f->hard_starts,
-                  "share of training episodes that start from the initial state of a test that failed an "
-                  "evaluation or confirmation set (the last 64; never a final fresh set; default 0)");
-  app->add_option("--train-x-init", f->train_x_init,
-                  "training episodes start uniform in +-this (0: the task's x_init, as the tests; default)");
-  add_test_error_option(*app, f->test_error, "(default: the config's, else positions)");
-  app->add_option("--preset", f->preset, "presets/NAME.toml under the config file and flags (paper: the default; robust; robust_round2; robust_round3; robust_2link; robust_2link_round1; robust_4link; robust_4link_round1)");
-  app->add_option("--config", f->config_file, "TOML file with any value of DESIGN's tables (over --preset; flags override it)")
-      ->check(CLI::ExistingFile);
-  app->add_option("--normalize-obs", f->normalize_obs,
-                  "on: observations normalised by running statistics (SB3 VecNormalize; part of "
-                  "policy.pt); off: raw states (default)")
-      ->check(CLI::IsMember({"on", "off"}));
-  app->add_option("--normalize-reward", f->normalize_reward,
-                  "on: PPO learns from rewards scaled by the running std of the discounted "
-                  "return (SB3 norm_reward); off (default)")
-      ->check(CLI::IsMember({"on", "off"}));
-  app->add_option("--eval-trigger", f->eval_trigger,
-                  "gate: evaluate when reward > lambda_r and loss < lambda_l (paper, default); "
-                  "every: when reward > lambda_r, every --eval-every rollouts; last-step: when the reward of the "
-                  "rollout's last step > lambda_r, at least --eval-min-steps apart (the authors' code)")
-      ->check(CLI::IsMember({"gate", "every", "last-step"}));
-  app->add_option("--eval-every", f->eval_every, "rollouts between evaluations of --eval-trigger every (1)");
-  app->add_option("--eval-min-steps", f->eval_min_steps,
-                  "training steps at least between evaluations of --eval-trigger last-step (1000)");
-  app->add_option("--eval-after-update", f->eval_after_update,
-                  "on: evaluate the policy after the rollout's PPO update (the authors' code); off: before it "
-                  "(the paper's text, default)")
-      ->check(CLI::IsMember({"on", "off"}));
-  app->add_option("--confirm-sets", f->confirm_sets,
-                  "a passed evaluation stops the run only if it also passes this many sets of fresh "
-                  "initial states (0: the paper, default)");
-  app->add_option("--confirm-x-init", f->confirm_x_init,
-                  "the confirmation sets' initial states are uniform in +-this (0: the task's x_init, default)");
-  app->add_option("--confirm-hard-starts", f->confirm_hard_starts,
-                  "on: a passed evaluation stops the run only if it also passes every state of the "
-                  "--hard-starts pool; off (default)")
-      ->check(CLI::IsMember({"on", "off"}));
+  // The everyday flags by group; --help-all shows the rest (hidden from --help).
+  const auto group = [](const char* name, bool everyday) { return everyday || show_all_flags() ? name : ""; };
+  app->add_option("--links", f->links, "number of pendulum links N (selects the task's values)")
+      ->capture_default_str()->group("Run");
+  app->add_option("--preset", f->preset, "paper (the default), paper_code or robust: presets/NAME.toml")->group("Run");
+  app->add_option("--config", f->config_file, "a TOML file of settings, over the preset (`nlinkrl options`)")
+      ->check(CLI::ExistingFile)->group("Run");
+  app->add_option("--out", f->out, "run directory (default runs/<links>link_seed<seed>)")->group("Run");
   app->add_option("--resume", f->resume, "continue the run in this directory from its last checkpoint")
-      ->check(CLI::ExistingDirectory);
-  add_model_options(*app, f->model, false);
-  app->add_option("--time-limit", f->time_limit,
-                  "on: episodes are truncated at max_episode_steps (default); "
-                  "off: only the thresholds end them")
-      ->check(CLI::IsMember({"on", "off"}));
-  app->add_option("--cl-values", f->cl.values, "curriculum control values c_cart,c_1..c_N (decay to 0)");
-  app->add_option("--cl-schedule", f->cl.schedule, "curriculum stages, e.g. \"1,8@5000;0.5,4@9000\"");
-  app->add_option("--cl-decay-steps", f->cl.decay_steps, "timestep at which --cl-values reach 0");
-  app->add_option("--cl-function", f->cl.function, "decay function")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"linear", "exponential", "quadratic", "sqrt", "discrete"}));
-  app->add_option("--cl-factor", f->cl.factor, "decay factor of the exponential function")
-      ->capture_default_str();
-  app->add_option("--cl-damping", f->cl.damping, "damping ratio zeta [s]: d = zeta * k")
-      ->capture_default_str();
-  app->add_flag("--cl-adaptive", f->cl.adaptive, "withdraw assistance on performance (docs/curriculum.md)");
-  app->add_option("--cl-min-step", f->cl.adaptive_params.min_step,
-                  "adaptive: fraction of the help left withdrawn per rollout at score 0")
-      ->capture_default_str();
-  app->add_option("--cl-max-step", f->cl.adaptive_params.max_step,
-                  "adaptive: ... at score 1")->capture_default_str();
-  app->add_option("--cl-floor", f->cl.adaptive_params.floor,
-                  "adaptive: level below which the help ends for good")
-      ->capture_default_str();
-  app->add_option("--threads", f->threads, "LibTorch/OpenBLAS threads (1 keeps runs deterministic)")->capture_default_str();
-  app->add_flag("--quiet", f->quiet, "no progress lines");
-
+      ->check(CLI::ExistingDirectory)->group("Run");
+  TrainConfig defaults = TrainConfig::defaults(1);
+  for (const Setting& s : settings(defaults)) {
+    if (!*s.flag) continue;
+    CLI::Option* o = s.switch_flag ? app->add_flag(s.flag, f->switches[s.flag], flag_help(s))
+                                   : app->add_option(s.flag, f->texts[s.flag], flag_help(s));
+    o->group(group(group_name(s.group), s.everyday));
+    if (!s.switch_flag) o->type_name(flag_type(s));
+  }
+  app->add_option("--set", f->sets, "section.key=value: any setting (`nlinkrl options`), after the flags; repeatable")
+      ->group("Run");
+  app->add_option("--threads", f->threads, "LibTorch/OpenBLAS threads (1 keeps runs deterministic)")
+      ->capture_default_str()->group(group("Run", false));
+  app->add_flag("--quiet", f->quiet, "no progress lines")->group(group("Run", false));
+  app->add_flag_callback("--help-all", [] { throw CLI::CallForHelp(); }, "every flag (--help shows the everyday ones)");
   app->callback([f, app, &run] { run = [f, app] { return run_train(*f, *app); }; });
 }
 

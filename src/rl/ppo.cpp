@@ -184,7 +184,7 @@ PpoLosses Ppo::update(const RolloutBuffer& buffer, std::mt19937_64& rng, double 
         mb_ret_[j] = buffer.returns()[i];
       }
       const PpoLosses l =
-          c.backend == "torch"
+          c.backend == Backend::kTorch
               ? ppo_gradient_autograd(policy_, mb_obs_, mb_act_.data(), mb_old_.data(), mb_adv_.data(),
                                       mb_ret_.data(), c, grad_)
               : ppo_gradient(policy_, mb_obs_, mb_act_.data(), mb_old_.data(), mb_adv_.data(),

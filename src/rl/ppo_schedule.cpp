@@ -8,8 +8,8 @@ double progress_remaining(long timesteps, long budget) {
   return std::max(0.0, 1.0 - static_cast<double>(timesteps) / static_cast<double>(budget));
 }
 
-double scheduled(double initial, const std::string& schedule, double progress_remaining) {
-  return schedule == "linear" ? initial * progress_remaining : initial;
+double scheduled(double initial, RateSchedule schedule, double progress_remaining) {
+  return schedule == RateSchedule::kLinear ? initial * progress_remaining : initial;
 }
 
 }  // namespace nlinkrl

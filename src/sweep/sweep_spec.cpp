@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "nlinkrl/config/preset.hpp"
 #include "nlinkrl/curriculum/curriculum_config.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/parse.hpp"
@@ -228,8 +229,14 @@ SweepSpec SweepSpec::from_string(const std::string& text, const std::string& ori
     if (!s->is_table()) throw UserError(fmt::format("{}: 'sweep' must be a table", origin));
     for (const auto& [k, v] : *s->as_table()) {
       const std::string at = fmt::format("{}: [sweep] {}", origin, k.str());
+      if (k.str() == "preset") {
+        if (!v.is_string()) throw UserError(fmt::format("{} must be the name of a preset", at));
+        spec.preset_ = *v.value<std::string>();
+        find_preset(spec.preset_);  // an unknown name fails here, not at the first cell
+        continue;
+      }
       if (k.str() != "cases" && k.str() != "first_seed")
-        throw UserError(fmt::format("{}: unknown key [sweep] {} (cases, first_seed)", origin, k.str()));
+        throw UserError(fmt::format("{}: unknown key [sweep] {} (cases, first_seed, preset)", origin, k.str()));
       const auto i = toml_integer(v);
       if (!i || *i < (k.str() == "cases" ? 1 : 0))
         throw UserError(fmt::format("{} must be an integer >= {}", at, k.str() == "cases" ? 1 : 0));
@@ -324,11 +331,21 @@ SweepCell SweepSpec::cell(long index) const {
     cell.labels.push_back(axes_[k].labels[pos[k]]);
     if (!axes_[k].n_labels.empty()) cell.labels.push_back(axes_[k].n_labels[pos[k]]);
   }
+  const std::string where = fmt::format("{} (cell {})", origin_, index);
+  // Through its text, as a training's --config would read it: a cell's values are the bits
+  // its config.toml gives back.
   std::ostringstream text;
   text << table;
-  const std::string where = fmt::format("{} (cell {})", origin_, index);
   try {
-    cell.config = TrainConfig::from_toml_string(text.str(), where);
+    table = toml::parse(text.str(), where);
+    // [sweep] preset: the preset's layers for the cell's number of links, then the cell's values.
+    std::vector<ConfigLayer> layers;
+    if (!preset_.empty()) {
+      const auto* n = table.at_path("model.links").node();
+      layers = preset_layers(preset_, n != nullptr ? n->value<int>().value_or(1) : 1);
+    }
+    layers.push_back({std::move(table), where});
+    cell.config = config_from_layers(layers);
     make_curriculum(cell.config.curriculum, cell.config.model.links);
   } catch (const UserError& e) {
     const std::string m = e.what();

@@ -17,13 +17,20 @@
 
 namespace nlinkrl {
 
+// The action space (paper 2.2): a Gaussian force in [-f_cart, f_cart], or the two forces +-f_cart.
+enum class Action { kContinuous, kDiscrete };
+template <>
+struct ChoiceNames<Action> {
+  static constexpr std::array<const char*, 2> names{"continuous", "discrete"};
+};
+
 struct TrainConfig {
   ModelOptions model;
   TaskParams task;
   PpoConfig ppo;
   EvalConfig eval;
   CurriculumConfig curriculum;
-  std::string action = "continuous";  // continuous | discrete
+  Choice<Action> action = Action::kContinuous;
   std::uint64_t seed = 0;
   long n_learn = 80000;               // the task's training budget [timesteps] ([task] n_learn; per N:
                                       // default_n_learn)
@@ -52,10 +59,10 @@ struct TrainConfig {
   std::string to_toml() const;  // the resolved config, as written to the run dir
   long budget() const { return max_steps > 0 ? max_steps : n_learn; }
   int rollout_steps() const { return ppo.n_steps > 0 ? ppo.n_steps : task.max_episode_steps; }
-  bool discrete() const { return action == "discrete"; }
+  bool discrete() const { return action == Action::kDiscrete; }
   // The task the training copies run: the task, with train_x_init as its reset range if set.
   TaskParams training_task() const;
-  TestError test_error() const { return parse_test_error(eval.test_error, "eval.test_error"); }
+  TestError test_error() const { return eval.test_error; }
 };
 
 }  // namespace nlinkrl

@@ -2,11 +2,19 @@
 // defaults are EvalProtocol's.
 #pragma once
 
+#include <array>
 #include <string>
 
 #include "nlinkrl/eval/evaluator.hpp"
+#include "nlinkrl/eval/test_error.hpp"
 
 namespace nlinkrl {
+
+enum class EvalTrigger { kGate, kEvery, kLastStep };
+template <>
+struct ChoiceNames<EvalTrigger> {
+  static constexpr std::array<const char*, 3> names{"gate", "every", "last-step"};
+};
 
 struct EvalConfig {
   double reward_threshold = 0.9;  // lambda_r: rollout mean reward that triggers an evaluation
@@ -16,7 +24,7 @@ struct EvalConfig {
   int n_eval = EvalProtocol{}.n_eval;    // steps per test (100 s)
   int required = EvalProtocol{}.required;  // tests that must pass; 0 = all n_test
   double blowup = EvalProtocol{}.blowup;   // ||[q, qdot]||_inf above this fails a test at once
-  std::string test_error = "positions";  // e over positions (paper), "state" or "cart-and-last"
+  Choice<TestError> test_error = TestError::kPositions;  // e over positions (paper), state or cart and last link
   int reeval_sets = 3;            // fresh sets of initial states for the final policy
   // A passed evaluation must also pass this many further sets of fresh initial states
   // before the run stops (0: the paper, one pass is success). Their states are drawn apart
@@ -33,7 +41,7 @@ struct EvalConfig {
   // loss < lambda_l), "every" (reward > lambda_r, at most once per trigger_every rollouts; no
   // loss condition) or "last-step" (the authors' code: the reward of the rollout's last
   // transition > lambda_r, at least min_steps_between training steps since the last one).
-  std::string trigger = "gate";
+  Choice<EvalTrigger> trigger = EvalTrigger::kGate;
   int trigger_every = 1;
   long min_steps_between = 1000;
   // Evaluate after the rollout's PPO update instead of before it: the authors' loop calls

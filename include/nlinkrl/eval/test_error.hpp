@@ -9,29 +9,24 @@
 // code reads and validates the name too.
 #pragma once
 
+#include <array>
 #include <string>
 
-#include <fmt/format.h>
-
-#include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/choice.hpp"
 
 namespace nlinkrl {
 
 enum class TestError { kPositions, kState, kCartAndLast };
+template <>
+struct ChoiceNames<TestError> {
+  static constexpr std::array<const char*, 3> names{"positions", "state", "cart-and-last"};
+};
 
-inline const char* test_error_name(TestError e) {
-  switch (e) {
-    case TestError::kState: return "state";
-    case TestError::kCartAndLast: return "cart-and-last";
-    default: return "positions";
-  }
-}
+inline const char* test_error_name(TestError e) { return Choice<TestError>(e).name(); }
 
 // `what` names the setting in the error: "eval.test_error", "--test-error", ...
 inline TestError parse_test_error(const std::string& text, const std::string& what) {
-  for (TestError e : {TestError::kPositions, TestError::kState, TestError::kCartAndLast})
-    if (text == test_error_name(e)) return e;
-  throw UserError(fmt::format("{} must be positions, state or cart-and-last, got '{}'", what, text));
+  return Choice<TestError>::parse(text, what);
 }
 
 }  // namespace nlinkrl

@@ -6,7 +6,7 @@
 // (a resume that raises the budget raises the rest of the schedule with it).
 #pragma once
 
-#include <string>
+#include "nlinkrl/rl/ppo_config.hpp"
 
 namespace nlinkrl {
 
@@ -16,6 +16,6 @@ double progress_remaining(long timesteps, long budget);
 
 // `initial` under `schedule` ("constant": initial itself, bit for bit; "linear": initial x
 // progress_remaining).
-double scheduled(double initial, const std::string& schedule, double progress_remaining);
+double scheduled(double initial, RateSchedule schedule, double progress_remaining);
 
 }  // namespace nlinkrl

@@ -4,6 +4,7 @@
 //
 //   [sweep]
 //   cases = 10                 # seeds first_seed .. first_seed+cases-1 (the innermost axis)
+//   preset = "robust"          # optional: every cell starts from the preset (for its links)
 //   [fixed.eval]               # any [section] key of a training config (docs: `train --config`)
 //   reeval_sets = 0
 //   [[axis]]
@@ -54,6 +55,7 @@ class SweepSpec {
 
  private:
   std::string origin_, canonical_, fixed_toml_;
+  std::string preset_;  // [sweep] preset: the layers under every cell's values ("" none)
   std::vector<SweepAxis> axes_;
 };
 
