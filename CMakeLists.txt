@@ -185,7 +185,7 @@ add_custom_target(nlinkrl_git_commit
   BYPRODUCTS ${CMAKE_BINARY_DIR}/git_commit.cpp)
 
 file(GLOB_RECURSE NLINKRL_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
-set(NLINKRL_CLI_TORCH animate bench_ppo eval lqr policy_options zone)
+set(NLINKRL_CLI_TORCH animate bench_ppo eval export lqr policy_options zone)
 nlinkrl_skip_pch("${NLINKRL_CLI_SOURCES}" "${NLINKRL_CLI_TORCH}")
 add_executable(nlinkrl ${NLINKRL_CLI_SOURCES} ${CMAKE_BINARY_DIR}/git_commit.cpp)
 add_dependencies(nlinkrl nlinkrl_git_commit)
@@ -205,7 +205,7 @@ endif()
 enable_testing()
 # Not recursive: tests/fuzz/ holds libFuzzer targets with their own main (tools/fuzz.sh).
 file(GLOB NLINKRL_TEST_SOURCES CONFIGURE_DEPENDS tests/*.cpp)
-set(NLINKRL_TEST_TORCH test_cli test_fast_forward test_io test_lqr test_net_options test_normalizer test_reliability
+set(NLINKRL_TEST_TORCH test_cli test_export test_fast_forward test_io test_lqr test_net_options test_normalizer test_reliability
     test_rl test_train test_zone)
 nlinkrl_skip_pch("${NLINKRL_TEST_SOURCES}" "${NLINKRL_TEST_TORCH}")
 # The test files compile as an object library, so they need not wait for the `nlinkrl` binary

@@ -9,6 +9,7 @@ PACKAGES=(
   libopenblas0-pthread libopenblas-dev  # without it LibTorch uses the ~3x slower reference BLAS
   libmujoco-dev                          # independent reference: tests and `nlinkrl bench env`
   python3 python3-torch python3-numpy python3-matplotlib
+  python3-onnx                           # `nlinkrl export --format onnx`: onnx.checker, and its test
   python3-pil                            # `nlinkrl animate`: GIFs (matplotlib draws, Pillow writes)
   ffmpeg                                 # `nlinkrl animate`: MP4s (libx264), and ffprobe for its test
   python3-dev pybind11-dev               # the `nlinkrl` Python module (build/python)
