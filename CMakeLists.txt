@@ -185,7 +185,7 @@ add_custom_target(nlinkrl_git_commit
   BYPRODUCTS ${CMAKE_BINARY_DIR}/git_commit.cpp)
 
 file(GLOB_RECURSE NLINKRL_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
-set(NLINKRL_CLI_TORCH animate bench_ppo eval export lqr policy_options zone)
+set(NLINKRL_CLI_TORCH animate bench_ppo eval export lqr policy_options robustness zone)
 nlinkrl_skip_pch("${NLINKRL_CLI_SOURCES}" "${NLINKRL_CLI_TORCH}")
 add_executable(nlinkrl ${NLINKRL_CLI_SOURCES} ${CMAKE_BINARY_DIR}/git_commit.cpp)
 add_dependencies(nlinkrl nlinkrl_git_commit)

@@ -25,6 +25,7 @@ void add_lqr(CLI::App& root, Runner& run);
 void add_sweep(CLI::App& root, Runner& run);
 void add_animate(CLI::App& root, Runner& run);
 void add_export(CLI::App& root, Runner& run);
+void add_robustness(CLI::App& root, Runner& run);
 
 // --links, --substeps, --length-scale, --mass-scale, --friction, --friction-law,
 // --friction-eps, --integrator, --rho-inf shared by the commands.

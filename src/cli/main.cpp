@@ -113,6 +113,7 @@ int main(int argc, char** argv) {
   cli::add_simulate(app, run);
   cli::add_bench(app, run);
   cli::add_export(app, run);
+  cli::add_robustness(app, run);
   // The kernels' width is chosen once, here, so that a bad NLINKRL_KERNELS fails before any work.
   fixed::Kernels kernels;
   try {
