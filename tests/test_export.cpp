@@ -190,8 +190,12 @@ TEST_CASE("export --format c: the header compiles and gives the fast path's forc
       CHECK(fast_f.size() - at_limit >= fast_f.size() / 5);
     }
 
+    // The last two with the GNU dialect's defaults and this CPU's fused multiply-adds: the header
+    // must switch contraction off itself.
     for (const std::string cc : {"gcc -std=c99 -Wall -Wextra -Werror -pedantic -O2",
-                                 "clang -std=c99 -Wall -Wextra -Werror -pedantic -O2"}) {
+                                 "clang -std=c99 -Wall -Wextra -Werror -pedantic -O2",
+                                 "gcc -std=gnu99 -Wall -Wextra -Werror -O3 -march=native",
+                                 "clang -std=gnu99 -Wall -Wextra -Werror -O3 -march=native"}) {
       INFO(cc);
       const auto build = export_test_shell(fmt::format("cd {0} && {1} -o driver driver.c -lm", work, cc));
       INFO(build.out);
@@ -216,9 +220,9 @@ TEST_CASE("export --format c: the header compiles and gives the fast path's forc
       CHECK(float_equal == rows);
       // ... which are float roundings of the exact function (its error, stated in docs/robustness.md).
       CHECK(worst_float <= 2e-5 * fmax);
-      fmt::print("export c {:<34} {:<5}: double vs double reference max rel {:.2g}; float = fast path on {}/{}; "
+      fmt::print("export c {:<34} {:<16}: double vs double reference max rel {:.2g}; float = fast path on {}/{}; "
                  "float vs double max {:.3g} N ({:.3g} of f_cart)\n",
-                 c.name, cc.substr(0, cc.find(' ')), worst_rel, float_equal, rows, worst_float, worst_float / fmax);
+                 c.name, cc.substr(0, cc.find(' ') + 10), worst_rel, float_equal, rows, worst_float, worst_float / fmax);
     }
     // Nothing beyond the C library's math: the object's undefined symbols.
     {

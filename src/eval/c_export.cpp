@@ -34,6 +34,19 @@ void emit_array(std::string& out, const char* type, const std::string& name, con
   out += "\n};\n";
 }
 
+// No fused multiply-add in the header's functions, whatever the including file's flags: GCC
+// takes it as a function attribute (it ignores the standard pragma, with a warning), clang as
+// the C99 pragma at the start of each body.
+constexpr const char* kExactMacro =
+    "/* The sums as written, without fused multiply-adds, whatever the compiler's flags (GCC: an\n"
+    " * attribute per function; clang: the C99 pragma in each body). */\n"
+    "#if defined(__GNUC__) && !defined(__clang__)\n"
+    "#define NLINKRL_POLICY_EXACT __attribute__((optimize(\"fp-contract=off\")))\n"
+    "#else\n"
+    "#define NLINKRL_POLICY_EXACT\n"
+    "#endif\n";
+constexpr const char* kExactPragma = "#if defined(__clang__)\n#pragma STDC FP_CONTRACT OFF\n#endif\n";
+
 // The fixed-order pieces, written once per precision. T is "float" or "double"; the weights
 // are float in both (the policy file's own values; a float widens to double exactly).
 std::string affine_function(const char* name, const char* t) {
@@ -44,7 +57,9 @@ std::string affine_function(const char* name, const char* t) {
     if (l < 7) tail += fmt::format("    if (k + {0} < cols) p{0} += ({1})w[k + {0}] * x[k + {0}];\n", l, t);
   }
   return fmt::format(
-      "static inline void {0}(const float *W, const float *b, int rows, int cols, const {1} *x, {1} *y) {{\n"
+      "NLINKRL_POLICY_EXACT static inline void {0}(const float *W, const float *b, int rows, int cols,\n"
+      "                                           const {1} *x, {1} *y) {{\n"
+      "{4}"
       "  int i, k;\n"
       "  for (i = 0; i < rows; ++i) {{\n"
       "    const float *w = W + i * cols;\n"
@@ -54,12 +69,13 @@ std::string affine_function(const char* name, const char* t) {
       "    y[i] = ({1})b[i] + (((p0 + p1) + (p2 + p3)) + ((p4 + p5) + (p6 + p7)));\n"
       "  }}\n"
       "}}\n",
-      name, t, body, tail);
+      name, t, body, tail, kExactPragma);
 }
 
 // fixed::tanh (util/fixed_math.hpp): the same literals, the same operations in the same order.
 constexpr const char* kTanhF =
-    "static inline float nlinkrl_policy_tanh_f(float x) {\n"
+    "NLINKRL_POLICY_EXACT static inline float nlinkrl_policy_tanh_f(float x) {\n"
+    "#if defined(__clang__)\n#pragma STDC FP_CONTRACT OFF\n#endif\n"
     "  const float c = 7.90531110763549805f;\n"
     "  const float a1 = 4.89352455891786e-03f, a3 = 6.37261928875436e-04f, a5 = 1.48572235717979e-05f,\n"
     "              a7 = 5.12229709037114e-08f, a9 = -8.60467152213735e-11f, a11 = 2.00018790482477e-13f,\n"
@@ -118,8 +134,9 @@ std::string c_header(const MlpController& policy, const CHeaderInfo& info) {
       " * angle relative to the link below, 0 upright); *force is the cart force in newtons, within\n"
       " * +-{8}. No heap, no mutable static data (reentrant), only <math.h> (link with -lm).\n"
       " * The float variant repeats nlinkrl's own float evaluation (its summation order, its tanh,\n"
-      " * the normaliser in double): compiled without -ffast-math and without fused multiply-adds\n"
-      " * (-ffp-contract=off) it gives the forces nlinkrl evaluated, bit for bit. The double variant\n"
+      " * the normaliser in double): it gives the forces nlinkrl evaluated, bit for bit, with IEEE\n"
+      " * float arithmetic (not with -ffast-math; fused multiply-adds are switched off here, below).\n"
+      " * The double variant\n"
       " * computes the same network (the same float weights) in double, tanh from exp().\n"
       " */\n"
       "#ifndef NLINKRL_POLICY_H\n#define NLINKRL_POLICY_H\n\n#include <math.h>\n\n"
@@ -145,6 +162,7 @@ std::string c_header(const MlpController& policy, const CHeaderInfo& info) {
                "a normaliser deviation");
     h += fmt::format("static const double nlinkrl_policy_obs_clip = {};\n", c_literal(norm->clip, "the clip"));
   }
+  h += std::string("\n") + kExactMacro;
   h += "\n/* y[i] = b[i] + sum over k of W[i][k] x[k], summed as eight partial sums p_l (k = l mod 8,\n"
        " * ascending k), then ((p0 + p1) + (p2 + p3)) + ((p4 + p5) + (p6 + p7)). */\n";
   h += affine_function("nlinkrl_policy_affine_f", "float");
@@ -153,14 +171,15 @@ std::string c_header(const MlpController& policy, const CHeaderInfo& info) {
     h += "\n" + std::string(kTanhF);
     // exp() is table-driven in glibc: 2.5x quicker than its tanh(), within 3.4e-16 of it.
     h += "\n/* tanh in double as 1 - 2 / (exp(2x) + 1): within 4e-16 of tanh(x), and quicker */\n"
-         "static inline double nlinkrl_policy_tanh(double x) { return 1.0 - 2.0 / (exp(2.0 * x) + 1.0); }\n";
+         "NLINKRL_POLICY_EXACT static inline double nlinkrl_policy_tanh(double x) { return 1.0 - 2.0 / (exp(2.0 * x) + 1.0); }\n";
   }
 
   // One entry point per precision.
   for (const bool is_float : {false, true}) {
     const char* t = is_float ? "float" : "double";
     const std::string suffix = is_float ? "_f" : "";
-    h += fmt::format("\nstatic inline void nlinkrl_policy{0}(const {1} state[{2}], {1} *force) {{\n", suffix, t, dim);
+    h += fmt::format("\nNLINKRL_POLICY_EXACT static inline void nlinkrl_policy{0}(const {1} state[{2}], {1} *force) {{\n{3}",
+                     suffix, t, dim, kExactPragma);
     h += fmt::format("  {0} x[{1}], h0[{2}], h1[{2}], a;\n  int i;\n", t, dim, width);
     if (layers.size() == 1) h += "  (void)h1;\n";  /* one layer: h1 unused */
     if (norm) {
