@@ -267,6 +267,7 @@ TEST_CASE("export --format onnx: the graph gives the fast path's forces", "[expo
     INFO(r.out);
     REQUIRE(r.code == 0);
     CHECK(r.out.find("onnx.checker passed") != std::string::npos);
+    CHECK(r.out.find(work + "/policy.onnx: ONNX") != std::string::npos);  // --out, not the temporary name
     // States and the fast path's forces, as `eval --dump-actions` writes them.
     const Eigen::MatrixXd states = export_test_states(2000, fast->inputs(), 37);
     Eigen::VectorXd f;

@@ -60,7 +60,9 @@ int export_onnx(const ExportFlags& f) {
     throw UserError(r.error_line(script));
   }
   rename_over(tmp, f.out);
-  std::fwrite(r.output.data(), 1, r.output.size(), stdout);
+  std::string said = r.output;  // the script names the temporary file: name --out instead
+  for (size_t at; (at = said.find(tmp)) != std::string::npos;) said.replace(at, tmp.size(), f.out);
+  std::fwrite(said.data(), 1, said.size(), stdout);
   return 0;
 }
 
