@@ -1,9 +1,12 @@
 // eval.trigger on constructed rollouts: which reward each rule reads, the loss condition only
 // under the paper's gate, and the spacing rules of "every" and "last-step".
+#include <fstream>
+#include <sstream>
 #include <vector>
 
 #include <catch2/catch.hpp>
 
+#include "nlinkrl/config/settings.hpp"
 #include "nlinkrl/config/train_config.hpp"
 #include "nlinkrl/rl/rollout_buffer.hpp"
 #include "nlinkrl/train/evaluation_trigger.hpp"
@@ -104,4 +107,13 @@ TEST_CASE("eval.trigger last-step and min_steps_between in a config file", "[tra
   CHECK_THROWS_AS(TrainConfig::from_toml_string("[eval]\ntrigger = \"last-step\"\nmin_steps_between = -1\n", "t.toml"),
                   UserError);
   CHECK_THROWS_AS(TrainConfig::from_toml_string("[eval]\ntrigger = \"laststep\"\n", "t.toml"), UserError);
+}
+
+TEST_CASE("docs/options.md is the settings table as `nlinkrl options` prints it", "[config][docs]") {
+  std::ifstream in(std::string(NLINKRL_SOURCE_DIR) + "/docs/options.md");
+  std::stringstream file;
+  file << in.rdbuf();
+  INFO("regenerate it: build/nlinkrl options > docs/options.md");
+  CHECK(file.str() == settings_reference_markdown());
+  CHECK(file.str().find("| `eval.trigger` | `gate` |") != std::string::npos);  // guard: a real table
 }

@@ -341,7 +341,7 @@ std::string settings_reference_markdown() {
   TrainConfig c = TrainConfig::defaults(1);
   std::ostringstream md;
   md << "# Training settings\n\n"
-        "Every value a training reads, from `nlinkrl options --markdown` (a test keeps this file equal to it).\n"
+        "Every value a training reads, from `nlinkrl options` (a test keeps this file equal to it).\n"
         "Set them in a TOML file (`[section] key = value`, for `train --config` or a preset), with a flag of\n"
         "`nlinkrl train`, or with `--set section.key=value`. Layers, later wins: the defaults for `--links`,\n"
         "the preset, `--config`, the flags, `--set`. Defaults are for 1 link; `[task]` values follow the\n"
