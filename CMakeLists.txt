@@ -240,6 +240,12 @@ catch_discover_tests(nlinkrl_tests)
 
 # No include runs back up the layer order util <- env <- ... <- cli (docs/architecture.md).
 add_test(NAME layers COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/check_layers.py)
+# No <random> distribution in src/ (their numbers differ between standard libraries); the
+# fixture has one, so the check can fail.
+add_test(NAME no_std_distributions COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/check_random.py)
+add_test(NAME no_std_distributions_catches_one COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/check_random.py
+         ${CMAKE_SOURCE_DIR}/tests/fixtures/random_distribution)
+set_tests_properties(no_std_distributions_catches_one PROPERTIES WILL_FAIL TRUE)
 # ... and the check sees one: a fixture whose env/ file includes rl/.
 add_test(NAME layers_catches_back_edge COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/check_layers.py
          --root ${CMAKE_SOURCE_DIR}/tests/fixtures/back_edge)

@@ -13,6 +13,7 @@
 #include "nlinkrl/env/pendulum_batch.hpp"
 #include "nlinkrl/env/mujoco_xml.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
+#include "nlinkrl/util/random.hpp"
 
 #ifdef NLINKRL_HAVE_MUJOCO
 #include <mujoco/mujoco.h>
@@ -24,9 +25,8 @@ namespace {
 // A fixed stream of forces within +-f_cart, as a policy would produce.
 std::vector<double> random_forces(int count, double f_max) {
   std::mt19937_64 rng(7);
-  std::uniform_real_distribution<double> u(-f_max, f_max);
   std::vector<double> f(count);
-  for (auto& v : f) v = u(rng);
+  for (auto& v : f) v = uniform(rng, -f_max, f_max);
   return f;
 }
 

@@ -13,6 +13,7 @@
 #include "nlinkrl/rl/obs_normalizer.hpp"
 #include "nlinkrl/rl/ppo.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/random.hpp"
 
 namespace nlinkrl::cli {
 namespace {
@@ -42,7 +43,6 @@ void bench_rollout(benchmark::State& st, int links, bool with_curriculum = false
   envs.reset_all();
   ActorCritic policy(model.state_dim(), 64, false, 0.0, 1);
   std::mt19937_64 rng(3);
-  std::normal_distribution<float> n(0.0f, 1.0f);
   Eigen::MatrixXf obs, out;
   Eigen::VectorXf value;
   const Curriculum cl = paper_curriculum(links);
@@ -62,7 +62,7 @@ void bench_rollout(benchmark::State& st, int links, bool with_curriculum = false
     }
     policy.actor_forward(obs, out);
     policy.critic_forward(obs, value);
-    const double f = std::clamp(static_cast<double>(out(0, 0) + n(rng)), -1.0, 1.0) * model.task().force_max;
+    const double f = std::clamp(static_cast<double>(out(0, 0) + static_cast<float>(standard_normal(rng))), -1.0, 1.0) * model.task().force_max;
     envs.step(&f);
     envs.reset_done();
     benchmark::DoNotOptimize(value.data());
@@ -99,15 +99,14 @@ void bench_update(benchmark::State& st, int links, bool autograd, const NetworkS
   PpoConfig c;
   const int B = c.batch_size;
   std::mt19937_64 rng(2);
-  std::normal_distribution<float> n(0.0f, 1.0f);
   Eigen::MatrixXf obs(model.state_dim(), B);
   std::vector<float> act(B), old(B), adv(B), ret(B);
-  for (int i = 0; i < obs.size(); ++i) obs.data()[i] = 0.05f * n(rng);
+  for (int i = 0; i < obs.size(); ++i) obs.data()[i] = 0.05f * static_cast<float>(standard_normal(rng));
   for (int i = 0; i < B; ++i) {
-    act[i] = n(rng);
-    old[i] = -1.0f + 0.1f * n(rng);
-    adv[i] = n(rng);
-    ret[i] = n(rng);
+    act[i] = static_cast<float>(standard_normal(rng));
+    old[i] = -1.0f + 0.1f * static_cast<float>(standard_normal(rng));
+    adv[i] = static_cast<float>(standard_normal(rng));
+    ret[i] = static_cast<float>(standard_normal(rng));
   }
   FlatAdam adam(policy.params().numel(), 1e-6, c.adam_eps);  // tiny steps: the batch stays valid
   Eigen::VectorXf grad;

@@ -16,6 +16,7 @@
 #include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/random.hpp"
 
 namespace nlinkrl::cli {
 namespace {
@@ -77,9 +78,8 @@ int run_eval(const EvalFlags& f, const CLI::App& app) {
   if (!f.dump_actions.empty()) {
     // A fixed batch of states (uniform in +-4 x_init from --seed) and the forces for them.
     std::mt19937_64 rng(f.seed);
-    std::uniform_real_distribution<double> u(-4 * task.x_init, 4 * task.x_init);
     Eigen::MatrixXd states(f.dump_count, model.state_dim());
-    for (int i = 0; i < states.size(); ++i) states.data()[i] = u(rng);
+    for (int i = 0; i < states.size(); ++i) states.data()[i] = uniform(rng, -4 * task.x_init, 4 * task.x_init);
     Eigen::VectorXd forces;
     controller.forces(states, forces);
     std::string csv;

@@ -30,6 +30,11 @@ struct TrainFlags {
   bool quiet = false;
 };
 
+// An option's --name, also for the flags --help hides (CLI11 names a hidden option "").
+std::string flag_name(const CLI::Option* o) {
+  return o->get_lnames().empty() ? o->get_name() : "--" + o->get_lnames().front();
+}
+
 // A curriculum flag the resolved curriculum would not read is a mistake to report, not a value
 // to drop silently: decay flags with --cl-adaptive (which has no clock), adaptive flags without
 // it, --cl-decay-steps beside a schedule (whose stages carry their own), and any of them
@@ -46,15 +51,15 @@ void reject_ignored_curriculum_flags(const CurriculumConfig& cl, const CLI::Opti
   const bool none = cl.values.empty() && cl.schedule.empty();
   for (const auto list : {{decay_steps}, decay, adaptive, either})
     if (const auto* o = first_given(list); o != nullptr && none && !cl.adaptive)
-      throw UserError(fmt::format("{} needs a curriculum (--cl-values or --cl-schedule)", o->get_name()));
+      throw UserError(fmt::format("{} needs a curriculum (--cl-values or --cl-schedule)", flag_name(o)));
   if (const auto* o = decay_steps->count() > 0 ? decay_steps : first_given(decay); o != nullptr && cl.adaptive)
     throw UserError(fmt::format("{} does not apply to --cl-adaptive, which has no decay steps or decay function",
-                                o->get_name()));
+                                flag_name(o)));
   if (const auto* o = first_given(adaptive); o != nullptr && !cl.adaptive)
-    throw UserError(fmt::format("{} applies only with --cl-adaptive", o->get_name()));
+    throw UserError(fmt::format("{} applies only with --cl-adaptive", flag_name(o)));
   if (decay_steps->count() > 0 && !cl.schedule.empty())
     throw UserError(fmt::format("{} does not apply to --cl-schedule, whose stages give their own (VALUES@T)",
-                                decay_steps->get_name()));
+                                flag_name(decay_steps)));
 }
 
 // A resumed run is the run its config.toml describes: a flag that would change it (or write it
@@ -62,11 +67,12 @@ void reject_ignored_curriculum_flags(const CurriculumConfig& cl, const CLI::Opti
 // same run, continued further, and config.toml records it).
 TrainConfig resumed_config(const TrainFlags& f, const CLI::App& app) {
   for (const CLI::Option* o : app.get_options())
-    if (o->count() > 0 && o->get_name() != "--resume" && o->get_name() != "--quiet" &&
-        o->get_name() != "--threads" && o->get_name() != "--max-steps")
+  for (const CLI::Option* o : app.get_options())
+    if (o->count() > 0 && flag_name(o) != "--resume" && flag_name(o) != "--quiet" &&
+        flag_name(o) != "--threads" && flag_name(o) != "--max-steps")
       throw UserError(fmt::format("{} cannot be given with --resume: the run continues as its config.toml "
                                   "says (only --max-steps, --threads and --quiet may be added)",
-                                  o->get_name()));
+                                  flag_name(o)));
   const std::string file = f.resume + "/config.toml";
   if (!std::filesystem::exists(file)) throw UserError(fmt::format("'{}' has no config.toml", f.resume));
   TrainConfig c = TrainConfig::from_toml_file(file);

@@ -15,6 +15,7 @@
 #include "nlinkrl/env/pendulum_batch.hpp"
 #include "nlinkrl/eval/test_judge.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/random.hpp"
 
 namespace nlinkrl {
 
@@ -67,20 +68,20 @@ void validate_zone(const PendulumModel& model, const ZoneSpec& spec) {
 
 Eigen::MatrixXd zone_cell_states(const PendulumModel& model, const ZoneSpec& spec, int ix, int iy) {
   const int d = model.state_dim();
-  std::seed_seq seq{static_cast<std::uint32_t>(spec.seed), static_cast<std::uint32_t>(spec.seed >> 32),
-                    static_cast<std::uint32_t>(ix), static_cast<std::uint32_t>(iy), 0x5a0e5u};
-  std::mt19937_64 rng(seq);
+  // The cell's own stream of the zone's seed (util/random.hpp: the same numbers under every
+  // standard library, which <random>'s distributions do not promise).
+  const std::uint64_t cell = splitmix64(splitmix64(0x5a0e5ULL ^ static_cast<std::uint64_t>(ix)) ^ static_cast<std::uint64_t>(iy));
+  std::mt19937_64 rng = random_stream(spec.seed, cell);
   const double x0 = spec.protocol.x_init;
-  std::uniform_real_distribution<double> other(-x0, x0);
   const ZoneAxis& ax = spec.axis[0];
   const ZoneAxis& ay = spec.axis[1];
   const double wx = (ax.hi - ax.lo) / ax.cells, wy = (ay.hi - ay.lo) / ay.cells;
-  std::uniform_real_distribution<double> ux(ax.lo + ix * wx, ax.lo + (ix + 1) * wx);
-  std::uniform_real_distribution<double> uy(ay.lo + iy * wy, ay.lo + (iy + 1) * wy);
   Eigen::MatrixXd s(spec.tests_per_cell, d);
   for (int t = 0; t < spec.tests_per_cell; ++t)
     for (int c = 0; c < d; ++c)
-      s(t, c) = c == ax.index ? ux(rng) : (c == ay.index ? uy(rng) : other(rng));
+      s(t, c) = c == ax.index   ? uniform(rng, ax.lo + ix * wx, ax.lo + (ix + 1) * wx)
+                : c == ay.index ? uniform(rng, ay.lo + iy * wy, ay.lo + (iy + 1) * wy)
+                                : uniform(rng, -x0, x0);
   return s;
 }
 

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/random.hpp"
 
 namespace nlinkrl {
 
@@ -32,8 +33,7 @@ double probe_difference(MlpController& fast, const LoadedPolicy& policy, int dim
   const double scales[] = {0.05, 0.3, 1.0, 5.0};
   Eigen::MatrixXd s(4 * 64, dim);
   for (int r = 0; r < s.rows(); ++r) {
-    std::uniform_real_distribution<double> u(-scales[r / 64], scales[r / 64]);
-    for (int c = 0; c < dim; ++c) s(r, c) = u(rng);
+    for (int c = 0; c < dim; ++c) s(r, c) = uniform(rng, -scales[r / 64], scales[r / 64]);
   }
   TorchScriptController ts(policy.module);
   Eigen::VectorXd a, b;
