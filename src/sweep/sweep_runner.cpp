@@ -75,6 +75,47 @@ void claim_directory(const SweepSpec& spec, const std::string& dir, const SweepO
   write_file_atomic(shard_file, shard.dump(2) + "\n");
 }
 
+// What a merge leaves in its folder; merge.json marks it as one.
+constexpr const char* kMergeMarker = "merge.json";
+
+bool merge_file_name(const std::string& name) {
+  for (const char* keep : {".lock", "spec.toml", "results.csv", kMergeMarker}) {
+    const std::string k = keep;
+    if (name == k) return true;
+    // a temporary of an interrupted merge: NAME.tmp.PID
+    const std::string tmp = k + ".tmp.";
+    if (name.rfind(tmp, 0) == 0 && name.size() > tmp.size() &&
+        name.find_first_not_of("0123456789", tmp.size()) == std::string::npos)
+      return true;
+  }
+  return false;
+}
+
+// A merge writes only into a new or empty folder, or over an earlier merge of the same spec:
+// never into a shard or a sweep (their cells/ would sit beside another spec's results).
+void check_merge_target(const std::string& out, const std::string& spec_text) {
+  std::error_code ec;
+  const auto st = fs::symlink_status(out, ec);
+  if (ec || !fs::exists(st)) return;
+  if (!fs::is_directory(fs::status(out, ec)))
+    throw UserError(fmt::format("--out '{}' exists and is not a folder", out));
+  bool marked = false;
+  for (const auto& e : fs::directory_iterator(out, ec)) {
+    const std::string name = e.path().filename().string();
+    if (!merge_file_name(name))
+      throw UserError(fmt::format("--out '{}' is not empty and not an earlier merge (it holds '{}'); merge into a new or "
+                                  "empty folder",
+                                  out, name));
+    marked |= name == kMergeMarker;
+  }
+  if (ec) throw UserError(fmt::format("cannot list '{}': {}", out, ec.message()));
+  const bool has_spec = fs::exists(out + "/spec.toml");
+  if (has_spec && !marked)
+    throw UserError(fmt::format("--out '{}' holds a sweep, not an earlier merge; merge into a new or empty folder", out));
+  if (has_spec && read_file(out + "/spec.toml") != spec_text)
+    throw UserError(fmt::format("--out '{}' holds the merge of another sweep (its spec.toml differs); use a new --out", out));
+}
+
 }  // namespace
 
 std::vector<std::string> results_header(const SweepSpec& spec) {
@@ -201,11 +242,19 @@ MergeReport merge_sweeps(const std::vector<std::string>& dirs, const std::string
   for (long c = 0; c < spec.size(); ++c)
     if (!rows.count(c)) report.missing.push_back(c);
   report.present = static_cast<long>(rows.size());
+  // A folder without a .lock is checked before the lock is taken, so that a foreign folder
+  // does not even get one; every folder is checked under it (a sweep may start in between).
   std::error_code ec;
+  if (!fs::exists(out + "/.lock", ec)) check_merge_target(out, spec_text);
   fs::create_directories(out, ec);
   if (ec) throw UserError(fmt::format("cannot create '{}': {}", out, ec.message()));
+  const DirectoryLock lock(out, "sweep");  // a running sweep (or merge) there holds it
+  check_merge_target(out, spec_text);
   std::string text = header + "\n";
   for (const auto& [c, f] : rows) text += join_csv(f) + "\n";
+  // The marker first: a merge interrupted after it can be repeated into the same folder.
+  nlohmann::json marker = {{"merged_from", dirs}, {"cells_total", spec.size()}};
+  write_file_atomic(out + "/" + kMergeMarker, marker.dump(2) + "\n");
   write_file_atomic(out + "/spec.toml", spec_text);
   write_file_atomic(out + "/results.csv", text);
   return report;

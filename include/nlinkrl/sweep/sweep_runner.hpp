@@ -35,7 +35,9 @@ struct MergeReport {
   std::vector<long> missing;
 };
 
-// Joins the results.csv of shard directories (same spec.toml) into out/results.csv.
+// Joins the results.csv of shard directories (same spec.toml) into out/results.csv, under
+// out's sweep lock. `out` must be new, empty or an earlier merge of the same spec (marked by
+// out/merge.json); anything else is a UserError.
 MergeReport merge_sweeps(const std::vector<std::string>& dirs, const std::string& out);
 
 }  // namespace nlinkrl
