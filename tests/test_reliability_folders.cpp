@@ -1,12 +1,18 @@
 // Folders and processes that must not be shared or left behind (issue 38): a merge takes the
-// sweep lock and writes only into a new, empty or earlier-merge folder.
+// sweep lock and writes only into a new, empty or earlier-merge folder; animate's renderer dies
+// with it and its temporaries go.
+#include <fcntl.h>
 #include <signal.h>
+#include <spawn.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <catch2/catch.hpp>
@@ -18,6 +24,8 @@
 #include "nlinkrl/sweep/sweep_spec.hpp"
 #include "nlinkrl/util/dir_lock.hpp"
 #include "temp_dir.hpp"
+
+extern char** environ;
 
 namespace fs = std::filesystem;
 using nlinkrl::test::count_lines;
@@ -101,5 +109,92 @@ TEST_CASE("sweep merge takes the folder's lock and writes only into a new, empty
   // ... but not a merge of another spec over it.
   folders_one_line_error("sweep merge " + dir + "/o1 --out " + dir + "/new", "holds the merge of another sweep");
   CHECK(read_text(dir + "/new/spec.toml") == spec.canonical());
+  fs::remove_all(dir);
+}
+
+namespace {
+
+// The processes whose command line holds `needle` (zombies have none, so they do not count).
+std::vector<pid_t> processes_with(const std::string& needle) {
+  std::vector<pid_t> out;
+  for (const auto& e : fs::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::string cmdline = read_text(e.path().string() + "/cmdline");
+    for (char& c : cmdline) c = c == '\0' ? ' ' : c;
+    if (cmdline.find(needle) != std::string::npos) out.push_back(static_cast<pid_t>(std::stol(name)));
+  }
+  return out;
+}
+
+// Polls `done` until it holds or `seconds` pass: a deadline for a condition, not a delay.
+template <class F>
+bool eventually(F done, double seconds) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > end) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return true;
+}
+
+std::vector<std::string> animate_temporaries(const std::string& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().filename().string().find(".animate-") != std::string::npos) out.push_back(e.path().string());
+  return out;
+}
+
+pid_t spawn_nlinkrl(const std::vector<std::string>& args) {
+  std::vector<std::string> argv_s{NLINKRL_BINARY};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
+  pid_t pid = 0;
+  const int err = posix_spawn(&pid, NLINKRL_BINARY, &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  REQUIRE(err == 0);
+  return pid;
+}
+
+const std::string kPolicy1 = std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt";
+
+}  // namespace
+
+TEST_CASE("killing animate kills its renderer and leaves no temporaries", "[reliability][animate][kill]") {
+  const std::string dir = nlinkrl::test::fresh_dir("relf", "animkill", true);
+  const std::string out = dir + "/o.gif";
+  for (const int sig : {SIGINT, SIGTERM, SIGKILL}) {
+    INFO("signal " << sig);
+    const pid_t parent = spawn_nlinkrl({"animate", kPolicy1, "--out", out, "--seconds", "6"});
+    // The renderer is the python3 reading this animate's drawing spec.
+    const std::string spec = fmt::format(".o.gif.animate-{}.json", parent);
+    REQUIRE(eventually([&] { return !processes_with(spec).empty(); }, 120));
+    REQUIRE(::kill(parent, sig) == 0);
+    int status = 0;
+    REQUIRE(::waitpid(parent, &status, 0) == parent);
+    CHECK(WIFSIGNALED(status));
+    CHECK(WTERMSIG(status) == sig);
+    // INT and TERM: the handler killed and reaped the renderer before removing the files.
+    if (sig != SIGKILL) {
+      CHECK(processes_with(spec).empty());
+      CHECK(animate_temporaries(dir).empty());
+    }
+    // KILL: the kernel kills the renderer (PR_SET_PDEATHSIG); it must not draw on.
+    CHECK(eventually([&] { return processes_with(spec).empty(); }, 10));
+    CHECK_FALSE(fs::exists(out));
+  }
+  // The SIGKILLed run's files name its dead pid: the next animate into the folder removes them.
+  CHECK_FALSE(animate_temporaries(dir).empty());
+  const auto r = run_cli("animate " + kPolicy1 + " --out " + out + " --seconds 0.2 --fps 5");
+  INFO(r.out);
+  CHECK(r.code == 0);
+  CHECK(animate_temporaries(dir).empty());
+  CHECK(fs::exists(out));
   fs::remove_all(dir);
 }

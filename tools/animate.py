@@ -259,7 +259,9 @@ def main():
         except ImportError:
             fail("GIF needs Pillow (apt-get install python3-pil)")
     fig, scenes, lines, size = build(spec)
-    tmp = os.path.join(os.path.dirname(os.path.abspath(a.out)), f".{os.path.basename(a.out)}.{os.getpid()}.tmp")
+    # nlinkrl names the temporary (and removes it if this script is killed); run by hand, its own
+    tmp = spec.get("tmp") or os.path.join(os.path.dirname(os.path.abspath(a.out)),
+                                           f".{os.path.basename(a.out)}.{os.getpid()}.tmp")
     try:
         if ext == ".gif":
             write_gif(tmp, spec, frames(spec, fig, scenes, lines))

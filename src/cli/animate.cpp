@@ -183,8 +183,8 @@ nlohmann::json drawing_spec(const AnimateFlags& f, const PendulumModel& model, c
   for (size_t i = 0; i < runs.size(); ++i) {
     const Run& r = runs[i];
     const std::string csv_path = tmp + fmt::format(".{}.csv", i);
-    write_file_atomic(csv_path, trajectory_csv(model, r));
     temps.push_back(csv_path);
+    write_file_atomic(csv_path, trajectory_csv(model, r));
     const bool pass = !r.record.failed && r.record.steps >= steps;
     spec["runs"].push_back({{"label", r.label},
                             {"csv", csv_path},
@@ -261,26 +261,29 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
                                                             : TestError::kPositions);
   const std::vector<Run> runs = simulate_runs(f, model, s0, steps, given, protocol, loaded, other);
 
-  // The script's inputs beside the output, under a temporary name (removed when it is done).
-  const std::string tmp =
-      (out_dir / fmt::format(".{}.animate-{}", fs::path(f.out).filename().string(), ::getpid())).string();
-  std::vector<std::string> temps;
-  const nlohmann::json spec = drawing_spec(f, model, protocol, frames, steps, runs, tmp, temps);
+  // The script's inputs beside the output, under a temporary name removed on every way out:
+  // here by the guard, on SIGINT/SIGTERM/SIGHUP by run_python_script, and after a SIGKILL by
+  // the next animate into this folder (the name holds the dead process's id).
+  const std::string name = fs::path(f.out).filename().string();
+  remove_stale_temporaries(out_dir.string(), fmt::format(".{}.animate-", name), true);
+  const std::string tmp = (out_dir / fmt::format(".{}.animate-{}", name, ::getpid())).string();
+  struct Temporaries {
+    std::vector<std::string> paths;
+    ~Temporaries() {
+      for (const auto& t : paths) std::remove(t.c_str());
+    }
+  } temps;
+  temps.paths = {tmp + ".json", tmp + ".render"};  // .render: what the script writes before its rename
+  nlohmann::json spec = drawing_spec(f, model, protocol, frames, steps, runs, tmp, temps.paths);
+  spec["tmp"] = tmp + ".render";
   if (!f.trajectory.empty()) write_file_atomic(f.trajectory, trajectory_csv(model, runs[0]));
   const std::string json_path = tmp + ".json";
   write_file_atomic(json_path, spec.dump(2) + "\n");
-  temps.push_back(json_path);
 
   const auto t0 = std::chrono::steady_clock::now();
-  try {
-    // The script's output is shown only when it fails, as the error's one line (its last).
-    const ScriptResult r = run_python_script(script, {json_path, "--out", f.out});
-    if (r.exit_code != 0) throw UserError(r.error_line(script));
-  } catch (...) {
-    for (const auto& t : temps) std::remove(t.c_str());
-    throw;
-  }
-  for (const auto& t : temps) std::remove(t.c_str());
+  // The script's output is shown only when it fails, as the error's one line (its last).
+  const ScriptResult r = run_python_script(script, {json_path, "--out", f.out}, temps.paths);
+  if (r.exit_code != 0) throw UserError(r.error_line(script));
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::error_code ec;
   const auto bytes = fs::file_size(f.out, ec);

@@ -62,8 +62,11 @@ struct ScriptResult {
   std::string error_line(const std::string& script) const;
 };
 // Runs /usr/bin/python3 SCRIPT ARGS... without a shell (arguments are passed as they are);
-// UserError when Python is missing or cannot be started.
-ScriptResult run_python_script(const std::string& script, const std::vector<std::string>& args);
+// UserError when Python is missing or cannot be started. The script dies with this process:
+// SIGINT, SIGTERM or SIGHUP kill its process group and remove `temporaries` before this
+// process ends by the same signal; a SIGKILL of this process kills it (PR_SET_PDEATHSIG).
+ScriptResult run_python_script(const std::string& script, const std::vector<std::string>& args,
+                               const std::vector<std::string>& temporaries = {});
 // The file of `train --preset NAME`: presets/NAME.toml ($NLINKRL_PRESETS, else beside the
 // binary or the source tree); UserError naming the presets there for an unknown one.
 std::string find_preset(const std::string& name);

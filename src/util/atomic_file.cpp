@@ -1,6 +1,8 @@
 #include "nlinkrl/util/atomic_file.hpp"
 
 #include <fcntl.h>
+#include <dirent.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -92,6 +94,29 @@ void rename_over(const std::string& from, const std::string& to) {
     std::remove(from.c_str());
     throw UserError(fmt::format("cannot rename '{}' to '{}': {}", from, to, why));
   }
+}
+
+int remove_stale_temporaries(const std::string& dir, const std::string& marker, bool anchored) {
+  DIR* d = ::opendir(dir.c_str());
+  if (d == nullptr) return 0;
+  int removed = 0;
+  while (const dirent* e = ::readdir(d)) {
+    const std::string name = e->d_name;
+    const auto at = name.find(marker);
+    if (at == std::string::npos || (anchored && at != 0)) continue;
+    const auto digits = at + marker.size();
+    auto end = name.find_first_not_of("0123456789", digits);
+    if (end == digits || end - digits > 9 || (end != std::string::npos && name[end] != '.')) continue;
+    const long pid = std::strtol(name.c_str() + digits, nullptr, 10);
+    // Only a process that is gone: ESRCH (EPERM is someone else's live process).
+    if (pid <= 0 || pid == static_cast<long>(::getpid()) || ::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH)
+      continue;
+    const std::string path = dir + "/" + name;
+    struct stat st {};
+    if (::lstat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode) && ::unlink(path.c_str()) == 0) ++removed;
+  }
+  ::closedir(d);
+  return removed;
 }
 
 void write_file_atomic(const std::string& path, const std::string& content) {

@@ -18,4 +18,10 @@ void write_file_atomic(const std::string& path, const std::function<void(std::os
 std::string temporary_path_for(const std::string& path);
 void rename_over(const std::string& from, const std::string& to);
 
+// Removes the files in `dir` left by processes that died before cleaning up: names with
+// `marker` followed by a process id (then the end of the name or a '.') whose process no
+// longer exists on this machine; with `anchored`, the name must start with the marker
+// (".NAME.animate-"), else it may hold it anywhere ("progress.csv.tmp."). Returns how many.
+int remove_stale_temporaries(const std::string& dir, const std::string& marker, bool anchored);
+
 }  // namespace nlinkrl
