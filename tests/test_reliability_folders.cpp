@@ -1,6 +1,6 @@
 // Folders and processes that must not be shared or left behind (issue 38): a merge takes the
-// sweep lock and writes only into a new, empty or earlier-merge folder; animate's renderer dies
-// with it and its temporaries go.
+// sweep lock and writes only into a new, empty or earlier-merge folder; a training holds its
+// run folder; animate's renderer dies with it and its temporaries go.
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -196,5 +196,26 @@ TEST_CASE("killing animate kills its renderer and leaves no temporaries", "[reli
   CHECK(r.code == 0);
   CHECK(animate_temporaries(dir).empty());
   CHECK(fs::exists(out));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("one folder, one training: a second train or --resume into a held folder is refused",
+          "[reliability][train][lock]") {
+  const std::string dir = nlinkrl::test::fresh_dir("relf", "trainlock", true);
+  const std::string run = dir + "/run";
+  REQUIRE(run_cli("train --max-steps 1280 --quiet --out " + run).code == 0);
+  {
+    // This process holds the folder, as a still-running first training would.
+    const nlinkrl::DirectoryLock held(run, "training");
+    const std::string before = read_text(run + "/progress.csv");
+    const std::string holder = "is in use by another training (pid " + std::to_string(::getpid());
+    folders_one_line_error("train --resume " + run + " --max-steps 2560 --quiet", holder);
+    folders_one_line_error("train --max-steps 1280 --quiet --out " + run, holder);
+    CHECK(read_text(run + "/progress.csv") == before);
+  }
+  // Released: the resume runs.
+  const auto r = run_cli("train --resume " + run + " --max-steps 2560 --quiet");
+  INFO(r.out);
+  CHECK(r.code == 0);
   fs::remove_all(dir);
 }

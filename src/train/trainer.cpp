@@ -35,6 +35,7 @@
 #include "nlinkrl/train/progress_row.hpp"
 #include "nlinkrl/rl/rollout_buffer.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
+#include "nlinkrl/util/dir_lock.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/fixed_math.hpp"
 #include "nlinkrl/util/parse.hpp"
@@ -744,6 +745,9 @@ TrainSummary train(const TrainConfig& config, const std::string& run_dir, bool r
   std::error_code ec;
   fs::create_directories(run_dir, ec);
   if (ec) throw UserError(fmt::format("cannot create run directory '{}': {}", run_dir, ec.message()));
+  // One training per folder, as one sweep per folder: two resumes of one run would both write
+  // its checkpoints and progress.csv.
+  const DirectoryLock lock(run_dir, "training");
   if (config.attempts > 1) return train_attempts(config, run_dir, resume, options);
   return TrainingRun(config, run_dir, options).run(resume);
 }
