@@ -748,6 +748,9 @@ TrainSummary train(const TrainConfig& config, const std::string& run_dir, bool r
   // One training per folder, as one sweep per folder: two resumes of one run would both write
   // its checkpoints and progress.csv.
   const DirectoryLock lock(run_dir, "training");
+  // Temporaries of an earlier process of this run killed mid-write (progress.csv.tmp.PID):
+  // under the lock nobody else writes here, and their process is gone.
+  for (const std::string& d : {run_dir, run_dir + "/checkpoints"}) remove_stale_temporaries(d, ".tmp.", false);
   if (config.attempts > 1) return train_attempts(config, run_dir, resume, options);
   return TrainingRun(config, run_dir, options).run(resume);
 }

@@ -6,6 +6,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <climits>
 #include <cstdio>
@@ -105,8 +106,8 @@ int remove_stale_temporaries(const std::string& dir, const std::string& marker, 
     const auto at = name.find(marker);
     if (at == std::string::npos || (anchored && at != 0)) continue;
     const auto digits = at + marker.size();
-    auto end = name.find_first_not_of("0123456789", digits);
-    if (end == digits || end - digits > 9 || (end != std::string::npos && name[end] != '.')) continue;
+    const auto end = std::min(name.find_first_not_of("0123456789", digits), name.size());
+    if (end == digits || end - digits > 9 || (end < name.size() && name[end] != '.')) continue;
     const long pid = std::strtol(name.c_str() + digits, nullptr, 10);
     // Only a process that is gone: ESRCH (EPERM is someone else's live process).
     if (pid <= 0 || pid == static_cast<long>(::getpid()) || ::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH)

@@ -1,0 +1,93 @@
+// The last classes of bad input (issue 38): temporaries left behind, an output that is an
+// input, empty strings taken as defaults, exit codes for user-caused conditions, and the small
+// inconsistencies. The inputs are also kept in tests/corpus/ (test_reliability_corpus.cpp).
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <catch2/catch.hpp>
+#include <fmt/format.h>
+
+#include "cli_run.hpp"
+#include "nlinkrl/util/atomic_file.hpp"
+#include "nlinkrl/util/error.hpp"
+#include "temp_dir.hpp"
+
+namespace fs = std::filesystem;
+using nlinkrl::test::count_lines;
+using nlinkrl::test::read_text;
+using nlinkrl::test::run_cli;
+
+namespace {
+
+const std::string kPolicyIn = std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt";
+
+// One line on stderr, exit 2, naming `expected`; stdout is not looked at.
+void inputs_one_line_error(const std::string& args, const std::string& expected) {
+  const auto r = run_cli(args + " 2>&1 >/dev/null", false);
+  INFO("nlinkrl " << args << "\n" << r.out);
+  CHECK(r.code == 2);
+  CHECK(count_lines(r.out) == 1);
+  CHECK(r.out.rfind("nlinkrl: error: ", 0) == 0);
+  CHECK_THAT(r.out, Catch::Contains(expected));
+}
+
+// Files in `dir` (recursively) whose name marks a temporary.
+std::vector<std::string> leftovers_in(const std::string& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    const std::string n = e.path().filename().string();
+    if (n.find(".tmp.") != std::string::npos || n.find(".animate-") != std::string::npos) out.push_back(n);
+  }
+  return out;
+}
+
+// A process id that no process has: a child that has exited and been reaped.
+pid_t dead_pid() {
+  const pid_t pid = ::fork();
+  if (pid == 0) ::_exit(0);
+  REQUIRE(pid > 0);
+  REQUIRE(::waitpid(pid, nullptr, 0) == pid);
+  return pid;
+}
+
+}  // namespace
+
+TEST_CASE("no temporaries left: animate's failed outputs, and a resume sweeps its run folder's stale ones",
+          "[reliability][temporaries]") {
+  const std::string dir = nlinkrl::test::fresh_dir("reli", "temps", true);
+  const std::string animate = "animate " + kPolicyIn + " --seconds 0.2 --fps 5 --out " + dir + "/a.gif";
+  inputs_one_line_error(animate + " --trajectory /dev/full", "No space left on device");
+  fs::create_directories(dir + "/adir");
+  inputs_one_line_error(animate + " --trajectory " + dir + "/adir", "it is a directory");
+  CHECK(leftovers_in(dir).empty());
+  CHECK_FALSE(fs::exists(dir + "/a.gif"));
+
+  // A run killed mid-write left temporaries; the resume removes those of dead processes only.
+  const std::string run = dir + "/run";
+  REQUIRE(run_cli("train --max-steps 1280 --quiet --out " + run).code == 0);
+  const pid_t dead = dead_pid();
+  const std::vector<std::string> stale = {run + "/progress.csv.tmp." + std::to_string(dead),
+                                          run + "/checkpoints/resume_0000001280.json.tmp." + std::to_string(dead)};
+  const std::string live = run + "/summary.json.tmp." + std::to_string(::getpid());  // this process runs
+  for (const auto& p : stale) std::ofstream(p) << "torn";
+  std::ofstream(live) << "in use";
+  const auto r = run_cli("train --resume " + run + " --max-steps 2560 --quiet");
+  INFO(r.out);
+  CHECK(r.code == 0);
+  for (const auto& p : stale) CHECK_FALSE(fs::exists(p));
+  CHECK(fs::exists(live));
+  // The helper on its own: the marker must be followed by a whole pid.
+  std::ofstream(dir + "/x.tmp.") << "";
+  std::ofstream(dir + "/x.tmp.12ab") << "";
+  std::ofstream(dir + "/x.tmp." + std::to_string(dead) + ".png") << "";
+  CHECK(nlinkrl::remove_stale_temporaries(dir, ".tmp.", false) == 1);
+  CHECK(fs::exists(dir + "/x.tmp."));
+  CHECK(fs::exists(dir + "/x.tmp.12ab"));
+  fs::remove_all(dir);
+}
