@@ -16,6 +16,7 @@
 #include "cli_run.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/same_file.hpp"
 #include "temp_dir.hpp"
 
 namespace fs = std::filesystem;
@@ -89,5 +90,57 @@ TEST_CASE("no temporaries left: animate's failed outputs, and a resume sweeps it
   CHECK(nlinkrl::remove_stale_temporaries(dir, ".tmp.", false) == 1);
   CHECK(fs::exists(dir + "/x.tmp."));
   CHECK(fs::exists(dir + "/x.tmp.12ab"));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("an output that is an input, by file identity, is refused before any work", "[reliability][same-file]") {
+  const std::string dir = nlinkrl::test::fresh_dir("reli", "same", true);
+  const std::string p = dir + "/p.pt";
+  fs::copy_file(kPolicyIn, p);
+  const std::string policy = read_text(p);
+  fs::create_symlink(p, dir + "/link.pt");
+  fs::create_hard_link(p, dir + "/hard.pt");
+  fs::create_directories(dir + "/sub");
+  const std::string eval = "eval " + p + " --tests 2 --n-eval 50";
+  inputs_one_line_error(eval + " --dump-actions " + p, "--dump-actions '" + p + "' is the same file as the policy");
+  inputs_one_line_error(eval + " --dump-actions " + dir + "/sub/../p.pt", "is the same file as the policy");
+  inputs_one_line_error(eval + " --dump-actions " + dir + "/link.pt", "is the same file as the policy");
+  inputs_one_line_error(eval + " --dump-actions " + dir + "/hard.pt", "is the same file as the policy");
+  inputs_one_line_error(eval + " --trace-test 1 --trace " + p, "--trace '" + p + "' is the same file as the policy");
+  // Two outputs into one file that does not exist yet.
+  inputs_one_line_error(eval + " --trace-test 1 --trace " + dir + "/x.csv --dump-actions " + dir + "/sub/../x.csv",
+                        "is the same file as --dump-actions");
+  CHECK(read_text(p) == policy);
+  CHECK_FALSE(fs::exists(dir + "/x.csv"));
+  // Devices are not files: two outputs to /dev/null are fine.
+  CHECK(run_cli(eval + " --trace-test 1 --trace /dev/null --dump-actions /dev/null").code == 0);
+
+  const std::string animate = "animate " + p + " --seconds 0.2 --fps 5";
+  inputs_one_line_error(animate + " --out " + dir + "/a.gif --trajectory " + p, "--trajectory '" + p + "' is the same file as the policy");
+  inputs_one_line_error(animate + " --out " + dir + "/a.gif --trajectory " + dir + "/a.gif", "is the same file as --out");
+  inputs_one_line_error(animate + " --out " + dir + "/a.gif --compare " + dir + "/hard.pt --trajectory " + dir + "/link.pt",
+                        "is the same file as the policy");
+  CHECK(read_text(p) == policy);
+
+  std::ofstream(dir + "/c.toml") << "[model]\nlinks = 1\n";
+  inputs_one_line_error("lqr --config " + dir + "/c.toml --out " + dir + "/c.toml", "--out '" + dir + "/c.toml' is the same file as --config");
+  CHECK(read_text(dir + "/c.toml") == "[model]\nlinks = 1\n");
+  fs::create_directories(dir + "/run");
+  std::ofstream(dir + "/run/config.toml") << "[run]\nmax_steps = 1280\n";
+  inputs_one_line_error("train --config " + dir + "/run/config.toml --out " + dir + "/run", "is the same file as --config");
+  CHECK(read_text(dir + "/run/config.toml") == "[run]\nmax_steps = 1280\n");
+
+  // A zone written over the zone.csv it overlays.
+  const std::string zone = "zone " + p + " --grid 3 --tests-per-cell 1 --n-eval 50 --no-plot --out " + dir + "/z";
+  REQUIRE(run_cli(zone).code == 0);
+  const std::string before = read_text(dir + "/z/zone.csv");
+  inputs_one_line_error(zone + " --overlay " + dir + "/z", "is the same file as --overlay");
+  CHECK(read_text(dir + "/z/zone.csv") == before);
+
+  // The helper on its own: inputs may repeat (eval A --compare A), outputs may not clash.
+  using nlinkrl::refuse_output_overwriting;
+  CHECK_NOTHROW(refuse_output_overwriting({{"a", p}, {"b", p}}, {{"o", dir + "/new.csv"}}));
+  CHECK_NOTHROW(refuse_output_overwriting({{"a", p}}, {{"o", ""}, {"o2", ""}}));
+  CHECK_THROWS_AS(refuse_output_overwriting({}, {{"o", dir + "/n"}, {"o2", dir + "/sub/../n"}}), nlinkrl::UserError);
   fs::remove_all(dir);
 }

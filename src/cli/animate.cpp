@@ -24,6 +24,7 @@
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/parse.hpp"
+#include "nlinkrl/util/same_file.hpp"
 
 namespace nlinkrl::cli {
 namespace {
@@ -219,6 +220,9 @@ std::vector<Run> simulate_runs(const AnimateFlags& f, const PendulumModel& model
 int run_animate(const AnimateFlags& f, const CLI::App& app) {
   use_threads(1);
   const long frames = check_flags(f, app);
+  refuse_output_overwriting({{"the policy", f.policy}, {"--compare", f.compare}, {"--force-csv", f.force_csv},
+                             {"--script", f.script}},
+                            {{"--out", f.out}, {"--trajectory", f.trajectory}});
 
   std::optional<LoadedPolicy> loaded, other;
   ModelOptions mo = f.model;

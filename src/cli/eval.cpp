@@ -16,6 +16,7 @@
 #include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/same_file.hpp"
 
 namespace nlinkrl::cli {
 namespace {
@@ -56,6 +57,7 @@ std::string trace_csv(const PendulumModel& model, Controller& controller, const 
 
 int run_eval(const EvalFlags& f, const CLI::App& app) {
   use_threads(1);
+  refuse_output_overwriting({{"the policy", f.policy}}, {{"--dump-actions", f.dump_actions}, {"--trace", f.trace}});
   LoadedPolicy loaded = load_policy(f.policy);
   auto [mo, task, n_test] = policy_system(loaded.meta, f.model, app);
   if (app.count("--max-test-error")) task.max_test_error = f.max_test_error;

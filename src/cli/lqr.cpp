@@ -13,6 +13,7 @@
 #include "nlinkrl/io/policy_file.hpp"
 #include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/same_file.hpp"
 
 namespace nlinkrl::cli {
 namespace {
@@ -27,6 +28,7 @@ struct LqrFlags {
 int run_lqr(const LqrFlags& f, const CLI::App& app) {
   use_threads(1);
   if (f.model.links < 1) throw UserError(fmt::format("--links must be >= 1, got {}", f.model.links));
+  refuse_output_overwriting({{"--config", f.config_file}}, {{"--out", f.out}});
   // A config file gives the model and the task row (e.g. a 4-link row with another force), so
   // the reference controller is designed and clamped for the task a training uses.
   ModelOptions options = f.model;

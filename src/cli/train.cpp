@@ -9,6 +9,7 @@
 #include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/train/trainer.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/same_file.hpp"
 
 namespace nlinkrl::cli {
 namespace {
@@ -129,6 +130,7 @@ int run_train(const TrainFlags& f, const CLI::App& app) {
   apply_flags(c, f, app);
   std::string dir = f.resume.empty() ? f.out : f.resume;
   if (dir.empty()) dir = fmt::format("runs/{}link_seed{}", c.model.links, c.seed);
+  refuse_output_overwriting({{"--config", f.config_file}}, {{"--out", dir + "/config.toml"}});
   TrainOptions opt;
   opt.quiet = f.quiet;
   train(c, dir, !f.resume.empty(), opt);

@@ -21,6 +21,7 @@
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/parse.hpp"
+#include "nlinkrl/util/same_file.hpp"
 
 namespace nlinkrl::cli {
 namespace {
@@ -232,7 +233,13 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
     if (ec) throw UserError(fmt::format("--out: cannot create directory '{}'", dir.string()));
     zones.emplace_back(spec, dir);
   }
-  for (auto& [spec, dir] : zones) overlay_for(f.overlay, spec.axis[0].name, spec.axis[1].name);
+  for (auto& [spec, dir] : zones) {
+    const std::string overlay = overlay_for(f.overlay, spec.axis[0].name, spec.axis[1].name);
+    refuse_output_overwriting({{"the policy", f.policy}, {"--overlay", overlay}, {"--plot-script", f.plot_script}},
+                              {{"--out", (dir / "zone.csv").string()},
+                               {"--out", (dir / "zone.json").string()},
+                               {"--out", (dir / "zone.png").string()}});
+  }
 
   bool plot_failed = false;  // every map is still computed and written
   for (auto& [spec, dir] : zones) {
