@@ -144,3 +144,13 @@ TEST_CASE("an output that is an input, by file identity, is refused before any w
   CHECK_THROWS_AS(refuse_output_overwriting({}, {{"o", dir + "/n"}, {"o2", dir + "/sub/../n"}}), nlinkrl::UserError);
   fs::remove_all(dir);
 }
+
+TEST_CASE("an empty string for a text option is an error, not the default", "[reliability][empty]") {
+  // Each once wrote to (or read) the default: runs/1link_seed0/, no trace, tools/animate.py.
+  for (const std::string& args : std::vector<std::string>{"train --out ''", "train --preset ''", "train --out=", "eval " + kPolicyIn + " --dump-actions ''",
+        "eval " + kPolicyIn + " --trace '' --trace-test 1", "eval ''", "animate " + kPolicyIn + " --out a.gif --trajectory ''",
+        "animate " + kPolicyIn + " --out a.gif --script ''", "animate " + kPolicyIn + " --out a.gif --title ''",
+        "zone " + kPolicyIn + " --axes ''", "zone " + kPolicyIn + " --plot-script ''", "zone " + kPolicyIn + " --out ''",
+        "lqr --links 1 --out ''", "sweep --shard=", "simulate --links 1 --force-csv ''"})
+    inputs_one_line_error(args, "an empty value is not allowed");
+}

@@ -63,6 +63,21 @@ void make_integer_options_strict(CLI::App& app) {
   for (CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) make_integer_options_strict(*sub);
 }
 
+// A text option given as "" is an error, not its default: `train --out ""` used to write to
+// runs/<N>link_seed<S>, `--trace ""` wrote nothing. Every string option and positional, so
+// a new one is covered without a line of its own.
+void refuse_empty_text_options(CLI::App& app) {
+  for (CLI::Option* opt : app.get_options()) {
+    if (opt->get_type_name().rfind("TEXT", 0) != 0 || opt->get_expected_max() == 0) continue;
+    opt->check(CLI::Validator(
+        [](std::string& token) -> std::string {
+          return token.empty() ? "an empty value is not allowed (leave the option out for its default)" : "";
+        },
+        "", "non-empty"));
+  }
+  for (CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) refuse_empty_text_options(*sub);
+}
+
 // An error line shows the user's bytes, not raw control characters or broken UTF-8: those
 // become \xNN.
 std::string printable(const std::string& s) {
@@ -123,6 +138,7 @@ int main(int argc, char** argv) {
                        fmt::format("nlinkrl {} (commit {}, {} build, {} ISA, {} kernels)", NLINKRL_VERSION, git_commit(),
                                    NLINKRL_BUILD_TYPE, NLINKRL_ISA_NAME, fixed::kernels_name(kernels)));
   make_integer_options_strict(app);
+  refuse_empty_text_options(app);
   // A first word that is no command: name it and suggest the nearest (CLI11 would only say
   // that a subcommand is required).
   if (argc >= 2 && argv[1][0] != '-') {
@@ -140,6 +156,15 @@ int main(int argc, char** argv) {
     if (best != 0)
       return fail(fmt::format("error: unknown command '{}'; {}", word,
                               best <= 2 ? fmt::format("did you mean '{}'?", nearest) : "see 'nlinkrl --help'"));
+  }
+  // `--out=` would reach CLI11 as a missing value ("1 required TEXT missing"); it is the same
+  // empty value as `--out ""`.
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--") break;
+    if (a.size() > 3 && a.rfind("--", 0) == 0 && a.find('=') == a.size() - 1)
+      return fail(fmt::format("error: {}: an empty value is not allowed (leave the option out for its default)",
+                              a.substr(0, a.size() - 1)));
   }
   try {
     app.parse(argc, argv);
