@@ -154,3 +154,29 @@ TEST_CASE("an empty string for a text option is an error, not the default", "[re
         "lqr --links 1 --out ''", "sweep --shard=", "simulate --links 1 --force-csv ''"})
     inputs_one_line_error(args, "an empty value is not allowed");
 }
+
+TEST_CASE("user-caused ends of sweep and merge exit 2, not 1 (internal errors)", "[reliability][exit-codes]") {
+  const std::string dir = nlinkrl::test::fresh_dir("reli", "exit", true);
+  std::ofstream(dir + "/spec.toml") << "[sweep]\ncases = 2\n[fixed.run]\nmax_steps = 1280\n";
+  // Every cell fails as the machine refuses its run folder: cells/ leads into /proc/sys, where
+  // not even root can create one (and which has no entry named as a cell).
+  fs::create_directories(dir + "/sw");
+  fs::create_directory_symlink("/proc/sys", dir + "/sw/cells");
+  const auto failed = run_cli("sweep " + dir + "/spec.toml --out " + dir + "/sw --quiet --jobs 1 2>&1 >/dev/null", false);
+  INFO(failed.out);
+  CHECK(failed.code == 2);
+  CHECK(count_lines(failed.out) == 1);
+  CHECK_THAT(failed.out, Catch::Contains("nlinkrl: error: 2 cell(s) failed"));
+  // A merge with a missing cell: its report on stdout, one error line, exit 2.
+  fs::create_directories(dir + "/s1");
+  const auto spec = read_text(dir + "/sw/spec.toml");
+  std::ofstream(dir + "/s1/spec.toml") << spec;
+  std::ofstream(dir + "/s1/results.csv") << read_text(dir + "/sw/results.csv")
+                                          << "0,0,true,1280,1.000,50,50,0,0,1\n";
+  const auto merged = run_cli("sweep merge " + dir + "/s1 --out " + dir + "/m 2>&1 >/dev/null", false);
+  INFO(merged.out);
+  CHECK(merged.code == 2);
+  CHECK(count_lines(merged.out) == 1);
+  CHECK_THAT(merged.out, Catch::Contains("merge incomplete: 1 missing cell(s) (first: 1)"));
+  fs::remove_all(dir);
+}

@@ -52,7 +52,7 @@ void add_sweep(CLI::App& root, Runner& run) {
       fmt::print(stderr, "nlinkrl: error: merge incomplete: {} missing cell(s){}, {} duplicate row(s)\n",
                  r.missing.size(), first.empty() ? "" : fmt::format(" (first: {})", fmt::join(first, " ")),
                  r.duplicates);
-      return 1;
+      return 2;  // the shards' state, not nlinkrl's fault (docs/reliability.md, exit codes)
     };
   });
   app->callback([=, &run] {
@@ -79,8 +79,9 @@ void add_sweep(CLI::App& root, Runner& run) {
       fmt::print("sweep: done in {:.1f} s: {} trained, {} skipped (already done), {} failed -> {}/results.csv\n",
                  r.wall_s, r.ran, r.skipped, r.failed, f->out);
       if (r.failed > 0) {
-        fmt::print(stderr, "nlinkrl: error: {} cell(s) failed; re-run the same command to retry them\n", r.failed);
-        return 1;
+        fmt::print(stderr, "nlinkrl: {}: {} cell(s) failed; re-run the same command to retry them\n",
+                   r.failed_internal > 0 ? "internal error" : "error", r.failed);
+        return r.failed_internal > 0 ? 1 : 2;
       }
       return 0;
     };

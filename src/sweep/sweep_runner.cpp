@@ -160,6 +160,7 @@ SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const Sweep
   }
 
   std::atomic<std::size_t> next{0};
+  std::atomic<long> internal{0};
   std::mutex print;
   long finished = 0;
   auto worker = [&] {
@@ -183,6 +184,11 @@ SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const Sweep
         outcome += fmt::format(", {:.1f} s", summary.wall_s);
       } catch (const std::exception& e) {
         ok = false;
+        // A UserError (a full disk, a diverged training) or a file system's refusal is the
+        // cell's input or machine; any other exception is nlinkrl's own fault, which the exit
+        // code keeps apart.
+        if (dynamic_cast<const UserError*>(&e) == nullptr && dynamic_cast<const fs::filesystem_error*>(&e) == nullptr)
+          ++internal;
         std::string what = e.what();
         outcome = "FAILED: " + what.substr(0, what.find('\n'));
       }
@@ -204,6 +210,7 @@ SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const Sweep
   for (int j = 0; j < n_threads; ++j) threads.emplace_back(worker);
   for (auto& t : threads) t.join();
   report.ran = finished - report.failed;
+  report.failed_internal = internal;
   report.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return report;
 }

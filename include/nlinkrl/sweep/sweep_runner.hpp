@@ -21,6 +21,7 @@ struct SweepReport {
   long cells = 0;    // in this shard
   long skipped = 0;  // already in results.csv
   long ran = 0, failed = 0;
+  long failed_internal = 0;  // of `failed`: not a UserError (nlinkrl's own fault)
   double wall_s = 0;
 };
 
