@@ -180,3 +180,20 @@ TEST_CASE("user-caused ends of sweep and merge exit 2, not 1 (internal errors)",
   CHECK_THAT(merged.out, Catch::Contains("merge incomplete: 1 missing cell(s) (first: 1)"));
   fs::remove_all(dir);
 }
+
+TEST_CASE("small inconsistencies: shard numbers as integers are read, long values quoted short",
+          "[reliability][consistency]") {
+  const std::string dir = nlinkrl::test::fresh_dir("reli", "small", true);
+  std::ofstream(dir + "/spec.toml") << "[sweep]\ncases = 2\n";
+  for (const std::string shard : {"' 1/2'", "+1/2", "1/+2", "'1/2 '", "1/", "/2", "0x1/2", "1/2/3", "3/2", "0/2"})
+    inputs_one_line_error("sweep " + dir + "/spec.toml --dry-run --shard " + shard, "must be i/n with 1 <= i <= n");
+  CHECK(run_cli("sweep " + dir + "/spec.toml --dry-run --shard 2/2").code == 0);
+  // A 10 MB line of --force-csv: the error quotes its start and its size, not the line.
+  std::ofstream(dir + "/long.csv") << std::string(10 * 1024 * 1024, '7') << "x\n";
+  const auto r = run_cli("simulate --links 1 --steps 4 --force-csv " + dir + "/long.csv 2>&1 >/dev/null", false);
+  CHECK(r.code == 2);
+  CHECK(count_lines(r.out) == 1);
+  CHECK(r.out.size() < 400);
+  CHECK_THAT(r.out, Catch::Contains("(10485761 bytes)"));
+  fs::remove_all(dir);
+}

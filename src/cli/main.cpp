@@ -98,8 +98,15 @@ std::string printable(const std::string& s) {
   return out;
 }
 
+// Long messages are cut (a value quoted whole could be megabytes); the readers quote
+// excerpts, this is the backstop.
+constexpr std::size_t kMaxMessage = 1000;
+
 int fail(const std::string& message, int code = 2) {
-  fmt::print(stderr, "nlinkrl: {}\n", printable(message));
+  const std::string shown = message.size() <= kMaxMessage
+                                ? message
+                                : fmt::format("{}... ({} bytes)", message.substr(0, kMaxMessage), message.size());
+  fmt::print(stderr, "nlinkrl: {}\n", printable(shown));
   return code;
 }
 

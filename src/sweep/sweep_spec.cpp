@@ -345,17 +345,15 @@ std::vector<long> SweepSpec::shard(int i, int n) const {
 
 std::pair<int, int> parse_shard(const std::string& text) {
   const auto slash = text.find('/');
-  const auto bad = [&] { return UserError(fmt::format("--shard '{}' must be i/n with 1 <= i <= n", text)); };
+  const auto bad = [&] { return UserError(fmt::format("--shard '{}' must be i/n with 1 <= i <= n", excerpt(text))); };
   if (slash == std::string::npos) throw bad();
-  int i = 0, n = 0;
-  try {
-    std::size_t a = 0, b = 0;
-    i = std::stoi(text.substr(0, slash), &a);
-    n = std::stoi(text.substr(slash + 1), &b);
-    if (a != slash || b != text.size() - slash - 1) throw bad();
-  } catch (const std::logic_error&) {
-    throw bad();
-  }
+  // Decimal digits only, as integer options are read: no sign, no spaces (stoi took " 1", "+1").
+  const auto digits = [](const std::string& s) {
+    return !s.empty() && s.size() <= 9 && s.find_first_not_of("0123456789") == std::string::npos;
+  };
+  const std::string a = text.substr(0, slash), b = text.substr(slash + 1);
+  if (!digits(a) || !digits(b)) throw bad();
+  const int i = std::stoi(a), n = std::stoi(b);
   if (n < 1 || i < 1 || i > n) throw bad();
   return {i, n};
 }

@@ -21,6 +21,11 @@ std::string trim(const std::string& s) {
 
 }  // namespace
 
+std::string excerpt(const std::string& value, std::size_t max_bytes) {
+  if (value.size() <= max_bytes) return value;
+  return fmt::format("{}... ({} bytes)", value.substr(0, max_bytes), value.size());
+}
+
 double parse_double(const std::string& token, const std::string& what) {
   const std::string t = trim(token);
   if (t.empty()) throw UserError(fmt::format("{}: empty value", what));
@@ -28,7 +33,7 @@ double parse_double(const std::string& token, const std::string& what) {
   char* end = nullptr;
   const double v = std::strtod(t.c_str(), &end);
   if (end != t.c_str() + t.size() || errno == ERANGE || !std::isfinite(v))
-    throw UserError(fmt::format("{}: '{}' is not a finite number", what, t));
+    throw UserError(fmt::format("{}: '{}' is not a finite number", what, excerpt(t)));
   return v;
 }
 
