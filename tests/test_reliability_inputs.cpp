@@ -197,3 +197,25 @@ TEST_CASE("small inconsistencies: shard numbers as integers are read, long value
   CHECK_THAT(r.out, Catch::Contains("(10485761 bytes)"));
   fs::remove_all(dir);
 }
+
+TEST_CASE("a failing drawing script or benchmark filter: one line on stderr, nothing on stdout",
+          "[reliability][stdout]") {
+  const std::string dir = nlinkrl::test::fresh_dir("reli", "stdout", true);
+  std::ofstream(dir + "/raises.py") << "import sys\nprint('noise on stdout')\nraise RuntimeError('boom')\n";
+  // stdout alone, then stderr alone.
+  const std::string zone = "zone " + kPolicyIn + " --grid 3 --tests-per-cell 1 --n-eval 50 --out " + dir +
+                           "/z --plot-script " + dir + "/raises.py";
+  const auto out = run_cli(zone + " 2>/dev/null", false);
+  CHECK(out.code == 2);
+  CHECK(out.out.find("Traceback") == std::string::npos);
+  CHECK(out.out.find("noise on stdout") == std::string::npos);
+  const auto err = run_cli(zone + " 2>&1 >/dev/null", false);
+  INFO(err.out);
+  CHECK(count_lines(err.out) == 1);
+  CHECK_THAT(err.out, Catch::Contains("no zone.png: raises.py: RuntimeError: boom"));
+  const auto bench = run_cli("bench env --filter '[' --repetitions 1", false);
+  CHECK(bench.code == 2);
+  CHECK(bench.out.empty());
+  inputs_one_line_error("bench env --filter '[' --repetitions 1", "--filter '[' is not a valid regular expression");
+  fs::remove_all(dir);
+}

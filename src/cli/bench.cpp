@@ -1,9 +1,12 @@
 #include "bench.hpp"
 
+#include <regex.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <regex>
 #include <vector>
 
 #include <fmt/format.h>
@@ -87,6 +90,16 @@ struct BenchOptions {
 int run_bench(const std::string& part, const BenchOptions& o) {
   if (o.repetitions < 1) throw UserError(fmt::format("--repetitions must be >= 1, got {}", o.repetitions));
   if (!(o.min_time > 0)) throw UserError(fmt::format("--min-time must be > 0, got {}", o.min_time));
+  // Checked here: Google Benchmark would print its own line for a bad regex, then ours.
+  regex_t re;
+  if (::regcomp(&re, o.filter.c_str(), REG_EXTENDED | REG_NOSUB) != 0)
+    throw UserError(fmt::format("--filter '{}' is not a valid regular expression", o.filter));
+  ::regfree(&re);
+  try {
+    std::regex check(o.filter, std::regex::extended);
+  } catch (const std::regex_error&) {
+    throw UserError(fmt::format("--filter '{}' is not a valid regular expression", o.filter));
+  }
   if (part == "env") register_env_benchmarks();
   if (part == "ppo") register_ppo_benchmarks();
   std::vector<std::string> args{"nlinkrl-bench", fmt::format("--benchmark_repetitions={}", o.repetitions),

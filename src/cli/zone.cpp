@@ -183,8 +183,12 @@ bool plot_zone(const std::string& script, const fs::path& dir, const std::string
                                 (dir / "zone.png").string()};
   if (!overlay.empty()) args.insert(args.end(), {"--overlay", overlay});
   const ScriptResult plot = run_python_script(script, args);
-  std::fwrite(plot.output.data(), 1, plot.output.size(), stdout);
-  if (plot.exit_code == 0) return true;
+  // Its output is shown only on success: a failure's traceback is not for stdout, its last
+  // line is the error below.
+  if (plot.exit_code == 0) {
+    std::fwrite(plot.output.data(), 1, plot.output.size(), stdout);
+    return true;
+  }
   fmt::print(stderr, "nlinkrl: error: no zone.png: {} (zone.csv and zone.json are written)\n", plot.error_line(script));
   return false;
 }
