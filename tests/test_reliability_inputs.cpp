@@ -16,6 +16,7 @@
 #include "cli_run.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/read_file.hpp"
 #include "nlinkrl/util/same_file.hpp"
 #include "temp_dir.hpp"
 
@@ -195,6 +196,29 @@ TEST_CASE("small inconsistencies: shard numbers as integers are read, long value
   CHECK(count_lines(r.out) == 1);
   CHECK(r.out.size() < 400);
   CHECK_THAT(r.out, Catch::Contains("(10485761 bytes)"));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("inputs are regular files within a cap: a FIFO or a device is one line, never a hang",
+          "[reliability][inputs]") {
+  const std::string dir = nlinkrl::test::fresh_dir("reli", "regular", true);
+  const std::string fifo = dir + "/fifo.pt";
+  REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
+  // `timeout` turns a hang into exit 124, so the test fails instead of stalling.
+  const std::string regular = "it is not a regular file (a FIFO, device or socket)";
+  const auto r = run_cli("--version >/dev/null; timeout 20 " NLINKRL_BINARY " eval " + fifo + " 2>&1 >/dev/null; echo rc=$?", false);
+  INFO(r.out);
+  CHECK_THAT(r.out, Catch::Contains(regular));
+  CHECK_THAT(r.out, Catch::EndsWith("rc=2\n"));
+  inputs_one_line_error("simulate --links 1 --steps 4 --force-csv /dev/zero", regular);
+  inputs_one_line_error("sweep /dev/zero --dry-run", regular);
+  inputs_one_line_error("train --config /dev/zero --max-steps 1280 --quiet --out " + dir + "/r", regular);
+  inputs_one_line_error("zone " + kPolicyIn + " --grid 3 --no-plot --out " + dir + "/z --overlay /dev/zero", regular);
+  inputs_one_line_error("animate " + kPolicyIn + " --out " + dir + "/a.gif --compare /dev/zero", regular);
+  // The cap, checked before a byte is read.
+  std::ofstream(dir + "/eleven") << "01234567890";
+  CHECK(nlinkrl::read_file(dir + "/eleven", 11) == "01234567890");
+  CHECK_THROWS_WITH(nlinkrl::read_file(dir + "/eleven", 10), Catch::Contains("it has 11 bytes, over the limit"));
   fs::remove_all(dir);
 }
 

@@ -21,6 +21,7 @@
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/parse.hpp"
+#include "nlinkrl/util/read_file.hpp"
 #include "nlinkrl/util/same_file.hpp"
 
 namespace nlinkrl::cli {
@@ -110,6 +111,11 @@ std::string overlay_for(const std::string& given, const std::string& an, const s
     path = fs::exists(sub) ? sub.string() : (fs::path(path) / "zone.csv").string();
   }
   if (!fs::exists(path)) throw UserError(fmt::format("--overlay: '{}' does not exist", path));
+  try {
+    require_regular_input(path);
+  } catch (const UserError& e) {
+    throw UserError(fmt::format("--overlay: {}", e.what()));
+  }
   std::ifstream in(path, std::ios::binary);
   std::string header;
   std::getline(in, header);

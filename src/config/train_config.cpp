@@ -14,6 +14,7 @@
 
 #include "nlinkrl/env/model_fields.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/read_file.hpp"
 #include "nlinkrl/util/toml_integer.hpp"
 
 namespace nlinkrl {
@@ -189,8 +190,9 @@ TrainConfig from_layers(const std::vector<Layer>& layers, int links_override) {
 }
 
 toml::table parse_toml_file(const std::string& path) {
+  const std::string text = read_file(path);  // a regular file within the cap (/dev/zero is not)
   try {
-    return toml::parse_file(path);
+    return toml::parse(text, path);
   } catch (const toml::parse_error& e) {
     const auto& src = e.source();
     throw UserError(fmt::format("{}:{}:{}: {}", path, src.begin.line, src.begin.column,

@@ -17,6 +17,7 @@
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/json_integer.hpp"
+#include "nlinkrl/util/read_file.hpp"
 
 namespace nlinkrl {
 
@@ -172,6 +173,9 @@ nlohmann::json parse_policy_meta(const std::string& text, const std::string& pat
 }
 
 LoadedPolicy load_policy(const std::string& path) {
+  // Stat, never open, first: a FIFO without a writer would block (and /dev/zero never end).
+  const std::string why = input_problem(path, kMaxPolicyInput);
+  if (!why.empty()) throw UserError(fmt::format("policy file '{}' cannot be read: {}", path, why));
   if (!std::ifstream(path).good()) throw UserError(fmt::format("policy file '{}' cannot be read", path));
   LoadedPolicy p;
   torch::jit::ExtraFilesMap extra{{"meta.json", ""}};

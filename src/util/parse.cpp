@@ -3,11 +3,12 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
+#include <sstream>
 
 #include <fmt/format.h>
 
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/read_file.hpp"
 
 namespace nlinkrl {
 namespace {
@@ -50,8 +51,12 @@ std::vector<double> parse_double_list(const std::string& text, const std::string
 }
 
 std::vector<double> read_number_lines(const std::string& path, const std::string& what) {
-  std::ifstream in(path);
-  if (!in) throw UserError(fmt::format("{}: cannot read '{}'", what, path));
+  std::istringstream in;
+  try {
+    in.str(read_file(path));
+  } catch (const UserError& e) {
+    throw UserError(fmt::format("{}: {}", what, e.what()));
+  }
   std::vector<double> out;
   std::string line;
   int number = 0;
