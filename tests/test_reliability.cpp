@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <fstream>
 #include <string>
@@ -375,4 +376,79 @@ TEST_CASE("a resume file whose counters are not whole numbers of their type is r
     INFO(text);
     CHECK_THROWS_WITH(nlinkrl::read_resume_state(text, "r.json"), Catch::Contains("is not a whole number"));
   }
+}
+
+// Issue 38 class 11: every metadata field is checked for its type, its range and its agreement
+// with the rest of the file (the model, the state names, the tensors). A few instances here
+// name the reason; tests/regressions/policy_meta holds the corpus (each a whole meta.json).
+TEST_CASE("policy metadata: every field's type, range and agreement with the file", "[reliability][policy][meta]") {
+  const std::string dir = nlinkrl::test::fresh_dir("rel", "meta", true);
+  const auto base = nlinkrl::load_policy(kPolicy).meta;
+  int k = 0;
+  const auto with = [&](const std::function<void(nlohmann::json&)>& edit, const std::string& expected) {
+    auto meta = base;
+    edit(meta);
+    const std::string text = meta.dump(), file = dir + "/m" + std::to_string(k++) + ".pt";
+    rewrite_policy(kPolicy, file, "extra/meta.json", &text, 0);
+    INFO(text);
+    check_one_line_error("eval " + file + " --tests 2 --n-eval 50", expected);
+  };
+  with([](auto& m) { m["links"] = 0; }, "links = 0 but model.links = 1");
+  with([](auto& m) { m["links"] = "1"; }, "meta.json links = \"1\" is not a whole number");
+  with([](auto& m) { m["links"] = 1.5; m["model"]["links"] = 1.5; }, "model.links = 1.5 is not a whole number");
+  with([](auto& m) { m["links"] = 0; m["model"]["links"] = 0; }, "links must be in 1..64, got 0");
+  with([](auto& m) { m["seed"] = -1; }, "meta.json seed = -1 is not a whole number");
+  with([](auto& m) { m["seed"] = "abc"; }, "meta.json seed = \"abc\" is not a whole number");
+  with([](auto& m) { m["timesteps"] = -5; }, "meta.json timesteps = -5 is not a whole number");
+  with([](auto& m) { m["format_version"] = 0; }, "has format version 0 (versions start at 1)");
+  with([](auto& m) { m["format_version"] = 2; }, "format_version 2 does not fit its model");
+  with([](auto& m) { m["model"]["friction_law"] = "linear"; }, "format_version 1 does not fit its model");
+  with([](auto& m) { m["state_names"] = {"x", "phi1", "xdot"}; }, "state_names is not the 4 names of a 1-link state");
+  with([](auto& m) { m["kind"] = "torchscript"; }, "kind 'torchscript' is not ppo or lqr");
+  with([](auto& m) { m["action"] = "bang-bang"; }, "action 'bang-bang' is not continuous or discrete");
+  with([](auto& m) { m["model"]["dt"] = 1e308; }, "dt must be > 0 and at most 1 s");
+  with([](auto& m) { m["model"]["gravity"] = 1e308; }, "gravity must be >= 0 and at most 1e3");
+  with([](auto& m) { m["task"]["x_init"] = 1e308; }, "x_init must be >= 0 and at most 10");
+  with([](auto& m) { m["task"]["chi_x"] = 1e308; }, "chi_x must be > 0 and at most 1e3");
+  with([](auto& m) { m["model"]["spring"] = 1; }, "has model.spring, which this nlinkrl does not know");
+  with([](auto& m) { m["model"]["link_inertia"] = 2; }, "model.link_inertia = 2 is not a number in [0.25, 1]");
+  // Consistent metadata for 2 links on a 1-link network: the tensors disagree.
+  with([](auto& m) {
+    m["links"] = 2;
+    m["model"]["links"] = 2;
+    m["state_names"] = {"x", "phi1", "phi2", "xdot", "phi1dot", "phi2dot"};
+  }, "does not map [B, 6] states to [B, 1] forces");
+  // The paper's link inertia stated explicitly (as newer writers may) is accepted, and the
+  // unchanged metadata still loads: the checks have no false alarm.
+  for (const bool inertia : {false, true}) {
+    auto meta = base;
+    if (inertia) meta["model"]["link_inertia"] = 0.5;
+    const std::string text = meta.dump(), file = dir + "/ok.pt";
+    rewrite_policy(kPolicy, file, "extra/meta.json", &text, 0);
+    const auto r = run_cli("eval " + file + " --tests 2 --n-eval 50");
+    INFO(r.out);
+    CHECK(r.code == 0);
+  }
+}
+
+// Issue 38's regression corpus: every file of tests/regressions/policy_meta is a meta.json that
+// a policy file must be refused for (exit 2, one line); policy_meta_ok holds ones to accept.
+TEST_CASE("regression corpus: policy metadata", "[reliability][policy][meta][corpus]") {
+  const std::string dir = nlinkrl::test::fresh_dir("rel", "meta_corpus", true);
+  const fs::path root = fs::path(NLINKRL_SOURCE_DIR) / "tests" / "regressions";
+  int refused = 0;
+  for (const auto* sub : {"policy_meta", "policy_meta_ok"}) {
+    for (const auto& e : fs::directory_iterator(root / sub)) {
+      const std::string text = read_text(e.path().string()), file = dir + "/p.pt";
+      rewrite_policy(kPolicy, file, "extra/meta.json", &text, 0);
+      INFO(e.path().string());
+      if (std::string(sub) == "policy_meta") {
+        check_one_line_error("eval " + file + " --tests 2 --n-eval 50", "policy");
+        ++refused;
+      } else {
+        CHECK(run_cli("eval " + file + " --tests 2 --n-eval 50").code == 0);
+      }
+    }
+  }
+  CHECK(refused >= 30);  // the corpus is there (an empty folder would pass nothing)
 }

@@ -71,22 +71,27 @@ PendulumModel::PendulumModel(const ModelOptions& o) : PendulumModel(o, default_t
 PendulumModel::PendulumModel(const ModelOptions& o, const TaskParams& task)
     : options_(o), task_(task), n_(o.links) {
   require(o.links >= 1 && o.links <= kMaxLinks, fmt::format("links must be in 1..{}, got {}", kMaxLinks, o.links));
-  require(positive_finite(o.cart_mass), fmt::format("cart mass must be > 0, got {}", o.cart_mass));
-  require(positive_finite(o.link_mass), fmt::format("link mass must be > 0, got {}", o.link_mass));
-  require(positive_finite(o.link_length),
-          fmt::format("link length must be > 0, got {}", o.link_length));
-  require(std::isfinite(o.gravity) && o.gravity >= 0,
-          fmt::format("gravity must be >= 0, got {}", o.gravity));
+  // Every value has a stated upper limit too (docs/reliability.md "Stated limits"): the same
+  // for a config file, a policy file's metadata and the Python module, so that 1e308 is one
+  // line instead of an overflowing trajectory.
+  require(positive_finite(o.cart_mass) && o.cart_mass <= 1e6,
+          fmt::format("cart mass must be > 0 and at most 1e6 kg, got {}", o.cart_mass));
+  require(positive_finite(o.link_mass) && o.link_mass <= 1e6,
+          fmt::format("link mass must be > 0 and at most 1e6 kg, got {}", o.link_mass));
+  require(positive_finite(o.link_length) && o.link_length <= 1e3,
+          fmt::format("link length must be > 0 and at most 1e3 m, got {}", o.link_length));
+  require(std::isfinite(o.gravity) && o.gravity >= 0 && o.gravity <= 1e3,
+          fmt::format("gravity must be >= 0 and at most 1e3 m/s^2, got {}", o.gravity));
   // Scales beyond 1e-3..1e3 leave the physics a 0.02 s step can resolve (and overflow the
   // energy near 1e300): stated limits rather than NaN trajectories.
   require(positive_finite(o.length_scale) && o.length_scale >= 1e-3 && o.length_scale <= 1e3,
           fmt::format("length scale must be in 1e-3..1e3, got {}", o.length_scale));
   require(positive_finite(o.mass_scale) && o.mass_scale >= 1e-3 && o.mass_scale <= 1e3,
           fmt::format("mass scale must be in 1e-3..1e3, got {}", o.mass_scale));
-  require(std::isfinite(o.friction) && o.friction >= 0,
-          fmt::format("friction f_rel must be >= 0, got {}", o.friction));
-  require(positive_finite(o.friction_eps),
-          fmt::format("friction smoothing eps must be > 0, got {}", o.friction_eps));
+  require(std::isfinite(o.friction) && o.friction >= 0 && o.friction <= 1e3,
+          fmt::format("friction f_rel must be >= 0 and at most 1e3, got {}", o.friction));
+  require(positive_finite(o.friction_eps) && o.friction_eps <= 1e3,
+          fmt::format("friction smoothing eps must be > 0 and at most 1e3, got {}", o.friction_eps));
   require(o.friction_law == "tanh" || o.friction_law == "linear",
           fmt::format("friction law must be tanh or linear, got '{}'", o.friction_law));
   friction_law_ = o.friction_law == "linear" ? FrictionLaw::kLinear : FrictionLaw::kTanh;
@@ -99,18 +104,20 @@ PendulumModel::PendulumModel(const ModelOptions& o, const TaskParams& task)
   // Generalized-alpha: one implicit step per RL step by default, as the paper's Exudyn runs.
   if (options_.substeps == 0)
     options_.substeps = integrator_ == Integrator::kRk4 ? default_substeps(o.links) : 1;
-  require(positive_finite(o.dt), fmt::format("dt must be > 0, got {}", o.dt));
-  require(positive_finite(task.force_max), fmt::format("force range must be > 0, got {}", task.force_max));
-  require(positive_finite(task.chi_x), fmt::format("chi_x must be > 0, got {}", task.chi_x));
-  require(positive_finite(task.chi_phi), fmt::format("chi_phi must be > 0, got {}", task.chi_phi));
-  require(positive_finite(task.max_test_error),
-          fmt::format("max_test_error must be > 0, got {}", task.max_test_error));
+  require(positive_finite(o.dt) && o.dt <= 1, fmt::format("dt must be > 0 and at most 1 s, got {}", o.dt));
+  require(positive_finite(task.force_max) && task.force_max <= 1e6,
+          fmt::format("force range must be > 0 and at most 1e6 N, got {}", task.force_max));
+  require(positive_finite(task.chi_x) && task.chi_x <= 1e3, fmt::format("chi_x must be > 0 and at most 1e3 m, got {}", task.chi_x));
+  require(positive_finite(task.chi_phi) && task.chi_phi <= 1e3,
+          fmt::format("chi_phi must be > 0 and at most 1e3 rad, got {}", task.chi_phi));
+  require(positive_finite(task.max_test_error) && task.max_test_error <= 1e6,
+          fmt::format("max_test_error must be > 0 and at most 1e6, got {}", task.max_test_error));
   require(std::isfinite(task.w_p) && task.w_p >= 0 && task.w_p <= 1,
           fmt::format("w_p must be in [0, 1], got {}", task.w_p));
   require(task.max_episode_steps >= 1,
           fmt::format("max episode length must be >= 1, got {}", task.max_episode_steps));
-  require(std::isfinite(task.x_init) && task.x_init >= 0,
-          fmt::format("x_init must be >= 0, got {}", task.x_init));
+  require(std::isfinite(task.x_init) && task.x_init >= 0 && task.x_init <= 10,
+          fmt::format("x_init must be >= 0 and at most 10, got {}", task.x_init));
 
   // Every link alike: uniform scale of length and mass; inertia about the joint 0.5 m L^2.
   const double m = o.link_mass * o.mass_scale;

@@ -17,6 +17,7 @@
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/json_integer.hpp"
+#include "nlinkrl/util/parse.hpp"
 #include "nlinkrl/util/read_file.hpp"
 
 namespace nlinkrl {
@@ -144,6 +145,75 @@ void check_tensor_records(const std::string& path, const torch::jit::Module& mod
 
 }  // namespace
 
+namespace {
+
+// The paper's link inertia (0.5 m L^2 about the joint), the only one this build simulates; a
+// policy file may state it as model.link_inertia (optional, [0.25, 1]; newer writers add it).
+constexpr double kMetaLinkInertia = 0.5;
+
+// Every field of meta.json besides the model and task values themselves (model_from_meta):
+// types, ranges and the agreement of the parts with each other. The tensors are checked
+// against the result by load_policy's probe call.
+void check_meta_fields(const nlohmann::json& meta, const std::string& path, long version) {
+  const auto bad = [&](const std::string& what) {
+    return UserError(fmt::format("policy file '{}': meta.json {}", path, what));
+  };
+  for (const char* section : {"model", "task"})
+    if (!meta.contains(section) || !meta.at(section).is_object()) throw bad(fmt::format("has no \"{}\" object", section));
+  // Only keys this reader simulates: an unknown one would be ignored, the system silently another.
+  std::set<std::string> model_keys{"link_inertia"}, task_keys{"n_test", "n_learn"};
+  ModelOptions o;
+  visit_model_fields(o, [&](const char* key, auto&, bool, bool) { model_keys.insert(key); });
+  TaskParams t;
+  visit_task_fields(t, [&](const char* key, auto&, bool, bool) { task_keys.insert(key); });
+  for (const auto& [section, keys] : {std::pair{"model", &model_keys}, std::pair{"task", &task_keys}})
+    for (const auto& item : meta.at(section).items())
+      if (!keys->count(item.key()))
+        throw bad(fmt::format("has {}.{}, which this nlinkrl does not know (a newer file?)", section, item.key()));
+  const ModelOptions model = model_options_from_meta(meta);
+  double inertia = kMetaLinkInertia;
+  if (const auto& m = meta.at("model"); m.contains("link_inertia")) {
+    const auto& v = m.at("link_inertia");
+    if (!v.is_number() || !(v.get<double>() >= 0.25 && v.get<double>() <= 1))
+      throw bad(fmt::format("model.link_inertia = {} is not a number in [0.25, 1]", v.dump()));
+    inertia = v.get<double>();
+    if (inertia != kMetaLinkInertia)
+      throw bad(fmt::format("model.link_inertia = {}: this nlinkrl simulates only {} (the paper's)", inertia,
+                            kMetaLinkInertia));
+  }
+  // The version is the lowest that can simulate the model, as policy_meta writes it.
+  const long needed = model.friction_law == "tanh" && model.integrator == "rk4" && inertia == kMetaLinkInertia ? 1 : 2;
+  if (version != needed)
+    throw bad(fmt::format("format_version {} does not fit its model (friction_law '{}', integrator '{}': version {})",
+                          version, model.friction_law, model.integrator, needed));
+  const auto text_field = [&](const char* key) {
+    if (!meta.contains(key) || !meta.at(key).is_string()) throw bad(fmt::format("has no text field \"{}\"", key));
+    return meta.at(key).get<std::string>();
+  };
+  const std::string kind = text_field("kind"), action = text_field("action");
+  if (kind != "ppo" && kind != "lqr") throw bad(fmt::format("kind '{}' is not ppo or lqr", excerpt(kind)));
+  if (action != "continuous" && !(action == "discrete" && kind == "ppo"))
+    throw bad(fmt::format("action '{}' is not {}", excerpt(action), kind == "ppo" ? "continuous or discrete" : "continuous"));
+  if (!meta.contains("links")) throw bad("has no \"links\"");
+  const int links = json_integer_as<int>(meta.at("links"), fmt::format("policy file '{}': meta.json links", path));
+  if (links != model.links) throw bad(fmt::format("links = {} but model.links = {}", links, model.links));
+  const std::vector<std::string> names = PendulumModel(model, task_from_meta(meta)).state_names();
+  if (!meta.contains("state_names") || meta.at("state_names") != nlohmann::json(names))
+    throw bad(fmt::format("state_names is not the {} names of a {}-link state ({}, ..., {})", names.size(), links,
+                          names.front(), names.back()));
+  if (meta.contains("seed")) json_integer_as<std::uint64_t>(meta.at("seed"), fmt::format("policy file '{}': meta.json seed", path));
+  if (meta.contains("timesteps"))
+    json_integer_as<std::uint64_t>(meta.at("timesteps"), fmt::format("policy file '{}': meta.json timesteps", path));
+  if (meta.contains("nlinkrl_version") && !meta.at("nlinkrl_version").is_string()) throw bad("nlinkrl_version is not text");
+  n_test_from_meta(meta);
+  if (meta.at("task").contains("n_learn")) {
+    const auto n = json_integer_as<long>(meta.at("task").at("n_learn"), fmt::format("policy file '{}': meta.json task.n_learn", path));
+    if (n < 1 || n > 1000000000000L) throw bad(fmt::format("task.n_learn = {} is not in 1..10^12", n));
+  }
+}
+
+}  // namespace
+
 nlohmann::json parse_policy_meta(const std::string& text, const std::string& path) {
   nlohmann::json meta;
   try {
@@ -156,15 +226,21 @@ nlohmann::json parse_policy_meta(const std::string& text, const std::string& pat
   try {
     if (meta.value("format", "") != kPolicyFormat)
       throw UserError(fmt::format("policy file '{}': meta.json is not an nlinkrl policy's", path));
-    // A missing version reads as 0, as before; a present one must be a whole number.
-    const long version = meta.contains("format_version")
-                             ? json_integer_as<long>(meta["format_version"],
-                                                     fmt::format("policy file '{}': meta.json format_version", path))
-                             : 0;
+    if (!meta.contains("format_version"))
+      throw UserError(fmt::format("policy file '{}': meta.json has no format_version", path));
+    const long version =
+        json_integer_as<long>(meta["format_version"], fmt::format("policy file '{}': meta.json format_version", path));
     if (version > kPolicyFormatVersion)
       throw UserError(fmt::format("policy file '{}' has format version {} (this nlinkrl reads up to {})", path,
                                   version, kPolicyFormatVersion));
-    model_from_meta(meta);  // validates the model and task now
+    if (version < 1)
+      throw UserError(fmt::format("policy file '{}' has format version {} (versions start at 1)", path, version));
+    try {
+      model_from_meta(meta);  // validates the model and task now
+    } catch (const UserError& e) {  // the model's own line, with the file it came from
+      throw UserError(fmt::format("policy file '{}': meta.json: {}", path, e.what()));
+    }
+    check_meta_fields(meta, path, version);
     test_error_from_meta(meta);
   } catch (const nlohmann::json::exception& e) {
     throw UserError(fmt::format("policy file '{}': meta.json has a field of the wrong type: {}", path, e.what()));
