@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <limits>
 #include <chrono>
 #include <filesystem>
 #include <map>
@@ -18,6 +22,7 @@
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/dir_lock.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/parse.hpp"
 #include "nlinkrl/util/read_file.hpp"
 
 namespace nlinkrl {
@@ -126,6 +131,59 @@ std::vector<std::string> results_header(const SweepSpec& spec) {
   return h;
 }
 
+namespace {
+
+bool results_whole_number(const std::string& v, unsigned long long max) {
+  if (v.empty() || v.size() > 20 || v.find_first_not_of("0123456789") != std::string::npos) return false;
+  errno = 0;
+  const unsigned long long n = std::strtoull(v.c_str(), nullptr, 10);
+  return errno == 0 && n <= max;
+}
+
+}  // namespace
+
+ResultRowCheck results_row_check(const SweepSpec& spec) {
+  const std::vector<std::string> header = results_header(spec);
+  const std::size_t n_axis = spec.axis_columns().size();
+  const long size = spec.size();
+  return [header, n_axis, size, &spec](const std::vector<std::string>& f) -> std::string {
+    if (f.size() != header.size()) return fmt::format("{} values where the header has {}", f.size(), header.size());
+    const long cell = std::strtol(f[0].c_str(), nullptr, 10);
+    if (!results_whole_number(f[0], static_cast<unsigned long long>(size) - 1))
+      return fmt::format("cell '{}' is not a cell of this sweep (0..{})", excerpt(f[0]), size - 1);
+    const auto labels = spec.labels(cell);
+    for (std::size_t c = 0; c < n_axis; ++c)
+      if (f[1 + c] != labels[c])
+        return fmt::format("{} = '{}' is not cell {}'s value '{}'", header[1 + c], excerpt(f[1 + c]), cell, labels[c]);
+    constexpr auto kInt = static_cast<unsigned long long>(std::numeric_limits<int>::max());
+    constexpr auto kLong = static_cast<unsigned long long>(std::numeric_limits<long>::max());
+    for (std::size_t c = 1 + n_axis; c < header.size(); ++c) {
+      const std::string& name = header[c];
+      const std::string& v = f[c];
+      bool ok = true;
+      if (name == "seed") ok = results_whole_number(v, std::numeric_limits<std::uint64_t>::max());
+      else if (name == "success") ok = v == "true" || v == "false";
+      else if (name == "timesteps") ok = results_whole_number(v, kLong);
+      else if (name == "wall_s") {
+        char* stop = nullptr;
+        const double w = v.empty() ? -1 : std::strtod(v.c_str(), &stop);
+        ok = !v.empty() && *stop == '\0' && std::isfinite(w) && w >= 0;
+      } else ok = results_whole_number(v, kInt);  // the pass and test counts, evaluations
+      if (!ok) return fmt::format("{} = '{}' is not {}", name, excerpt(v),
+                                  name == "success" ? "true or false"
+                                  : name == "wall_s" ? "a finite number >= 0" : "a whole number >= 0");
+    }
+    for (const char* which : {"eval", "reeval"}) {
+      const auto at = [&](const std::string& col) {
+        return std::stoull(f[std::find(header.begin(), header.end(), col) - header.begin()]);
+      };
+      if (at(fmt::format("{}_passed", which)) > at(fmt::format("{}_tests", which)))
+        return fmt::format("{}_passed is more than {}_tests", which, which);
+    }
+    return "";
+  };
+}
+
 SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const SweepOptions& o) {
   if (o.jobs < 1 || o.jobs > 256) throw UserError(fmt::format("--jobs must be in 1..256, got {}", o.jobs));
   const auto t0 = std::chrono::steady_clock::now();
@@ -139,7 +197,7 @@ SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const Sweep
   if (ec) throw UserError(fmt::format("cannot create sweep directory '{}': {}", dir, ec.message()));
   const DirectoryLock lock(dir, "sweep");  // before anything in it is read or removed
   claim_directory(spec, dir, o);
-  ResultsFile results(dir + "/results.csv", join_csv(results_header(spec)));
+  ResultsFile results(dir + "/results.csv", join_csv(results_header(spec)), results_row_check(spec));
   std::set<long> done;
   for (const auto& r : results.rows()) done.insert(r.cell);
   std::vector<const SweepCell*> pending;
@@ -238,13 +296,9 @@ MergeReport merge_sweeps(const std::vector<std::string>& dirs, const std::string
   for (const auto& d : dirs) {
     const std::string file = d + "/results.csv";
     if (!fs::exists(file)) continue;  // a shard that never started: its cells are missing
-    std::string found;
-    for (auto& r : read_results(file, found)) {
-      if (found != header) throw UserError(fmt::format("'{}' has other columns than its spec", file));
-      if (r.cell < 0 || r.cell >= spec.size())
-        throw UserError(fmt::format("'{}' has cell {} outside the grid", file, r.cell));
+    int torn = 0;  // a shard killed mid-write: its last line's cell is missing, as if never run
+    for (auto& r : read_results(file, header, results_row_check(spec), &torn))
       if (!rows.emplace(r.cell, std::move(r.fields)).second) ++report.duplicates;
-    }
   }
   for (long c = 0; c < spec.size(); ++c)
     if (!rows.count(c)) report.missing.push_back(c);

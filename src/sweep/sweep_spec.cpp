@@ -307,6 +307,23 @@ long SweepSpec::size() const {
   return n;
 }
 
+std::vector<std::string> SweepSpec::labels(long index) const {
+  if (index < 0 || index >= size()) throw UserError(fmt::format("cell {} is outside the grid", index));
+  std::vector<std::size_t> pos(axes_.size());
+  long rest = index;
+  for (std::size_t k = axes_.size(); k-- > 0;) {  // last axis fastest, as cell()
+    const long n = static_cast<long>(axes_[k].values.size());
+    pos[k] = static_cast<std::size_t>(rest % n);
+    rest /= n;
+  }
+  std::vector<std::string> out;
+  for (std::size_t k = 0; k < axes_.size(); ++k) {
+    out.push_back(axes_[k].labels[pos[k]]);
+    if (!axes_[k].n_labels.empty()) out.push_back(axes_[k].n_labels[pos[k]]);
+  }
+  return out;
+}
+
 SweepCell SweepSpec::cell(long index) const {
   if (index < 0 || index >= size()) throw UserError(fmt::format("cell {} is outside the grid", index));
   toml::table table = toml::parse(fixed_toml_);

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "nlinkrl/sweep/results_file.hpp"
 #include "nlinkrl/sweep/sweep_spec.hpp"
 
 namespace nlinkrl {
@@ -27,6 +28,12 @@ struct SweepReport {
 
 // results.csv columns: cell, the axis columns, seed (when not an axis), then the outcome.
 std::vector<std::string> results_header(const SweepSpec& spec);
+
+// The one rule a results.csv row of this spec is read by, when a sweep continues and when
+// shards are merged: the cell inside the grid, its axis values the spec's for that cell, the
+// seed and counters whole numbers >= 0, success true or false, wall_s a finite number >= 0,
+// each passed count at most its tests.
+ResultRowCheck results_row_check(const SweepSpec& spec);
 
 // Runs (or continues) the sweep in `dir`; UserError when `dir` holds a different sweep.
 SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const SweepOptions& options);

@@ -49,6 +49,7 @@ class SweepSpec {
   std::vector<std::string> axis_columns() const;  // results.csv columns of the varied values
   long size() const;                              // number of cells (trainings)
   SweepCell cell(long index) const;               // UserError if its config is invalid
+  std::vector<std::string> labels(long index) const;  // cell(index).labels, without the config
   // Cell indices of shard i of n (1-based i): index % n == i - 1. Disjoint, and together all.
   std::vector<long> shard(int i, int n) const;
 
