@@ -119,3 +119,57 @@ TEST_CASE("regression corpus: results.csv", "[reliability][results][corpus]") {
   }
   CHECK(n >= 20);
 }
+
+TEST_CASE("flags that do not apply are refused, not ignored; a bad decay function name even without a curriculum",
+          "[reliability][flags][not-apply]") {
+  const std::string dir = nlinkrl::test::fresh_dir("rel", "flags", true);
+  const std::string p = std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt";
+  const std::string lqr = std::string(NLINKRL_SOURCE_DIR) + "/models/lqr_1link.pt";
+  const std::string gif = dir + "/a.gif", short_gif = " --seconds 0.2 --fps 5";
+  rows_one_line_error("animate " + p + " --out " + gif + " --layout overlay", "--layout requires --compare");
+  rows_one_line_error("animate " + p + " --out " + gif + " --seed 3 --state 0,0.1,0,0", "--state excludes --seed");
+  rows_one_line_error("animate --out " + gif + " --force 1 --force-csv " + dir + "/f.csv", "--force excludes --force-csv");
+  rows_one_line_error("eval " + p + " --dump-count 5", "--dump-count requires --dump-actions");
+  rows_one_line_error("zone " + p + " --no-plot --overlay " + dir + "/z.csv", "--overlay excludes --no-plot");
+  rows_one_line_error("zone " + p + " --no-plot --plot-script x.py", "--plot-script excludes --no-plot");
+  CHECK_FALSE(fs::exists(gif));
+  rows_write(dir + "/cl.toml", "[curriculum]\nfunction = 'nosuch'\n[run]\nmax_steps = 1280\n");
+  rows_one_line_error("train --config " + dir + "/cl.toml --out " + dir + "/r", "decay function 'nosuch' is not one of");
+  CHECK_FALSE(fs::exists(dir + "/r/policy.pt"));
+  rows_write(dir + "/s.toml", "[sweep]\ncases = 1\n[[axis]]\nkey = 'curriculum.function'\nvalues = ['linear', 'nosuch']\n");
+  rows_one_line_error("sweep " + dir + "/s.toml --dry-run --out " + dir + "/s", "(cell 1): decay function 'nosuch'");
+  // Where they apply, the same flags still work.
+  CHECK(run_cli("animate " + p + " --out " + gif + " --layout overlay --compare " + lqr + short_gif).code == 0);
+  CHECK(fs::exists(gif));
+  CHECK(run_cli("animate " + p + " --out " + gif + " --seed 3" + short_gif).code == 0);
+  CHECK(run_cli("eval " + p + " --tests 2 --n-eval 50 --dump-count 5 --dump-actions " + dir + "/d.csv").code == 0);
+  CHECK(nlinkrl::test::count_lines(read_text(dir + "/d.csv")) == 6);  // header + 5 states
+  CHECK(run_cli("zone " + p + " --no-plot --grid 2 --tests-per-cell 1 --n-eval 50 --out " + dir + "/z").code == 0);
+  rows_write(dir + "/cl.toml", "[curriculum]\nfunction = 'sqrt'\n[run]\nmax_steps = 1280\n");
+  CHECK(run_cli("sweep " + dir + "/s.toml --dry-run --out " + dir + "/s").code == 2);
+  CHECK(run_cli("train --config " + dir + "/cl.toml --out " + dir + "/r2 --quiet").code == 0);
+}
+
+// tests/regressions/flags/*.args: each command line exit 2, one line, before any work.
+TEST_CASE("regression corpus: flags that do not apply", "[reliability][flags][corpus]") {
+  const std::string dir = nlinkrl::test::fresh_dir("rel", "flags_corpus", true);
+  const auto here = (kRegressions / "flags").string();
+  const auto subst = [&](std::string s) {
+    for (const auto& [key, value] :
+         {std::pair<std::string, std::string>{"{policy}", std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt"},
+          {"{lqr}", std::string(NLINKRL_SOURCE_DIR) + "/models/lqr_1link.pt"}, {"{dir}", dir}, {"{here}", here}})
+      for (auto at = s.find(key); at != std::string::npos; at = s.find(key)) s.replace(at, key.size(), value);
+    return s;
+  };
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(here)) {
+    if (e.path().extension() != ".args") continue;
+    std::string line = read_text(e.path().string());
+    while (!line.empty() && line.back() == '\n') line.pop_back();
+    INFO(e.path().string());
+    rows_one_line_error(subst(line), "");
+    CHECK(fs::is_empty(dir));  // nothing written
+    ++n;
+  }
+  CHECK(n >= 10);
+}

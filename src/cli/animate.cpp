@@ -311,15 +311,21 @@ void add_animate(CLI::App& root, Runner& run) {
   app->add_option("--state", f->state,
                   "initial state x,phi1..phiN,xdot,phi1dot..phiNdot (default: test 1 of `eval --seed`); "
                   "write --state=-0.1,... for a leading minus");
-  app->add_option("--seed", f->seed, "seed of the random test state when --state is not given")->capture_default_str();
+  // A flag another choice makes meaningless is declared so (needs / excludes): CLI11 refuses
+  // it in one line at parse time instead of ignoring it (issue 38 class 10).
+  app->add_option("--seed", f->seed, "seed of the random test state when --state is not given")
+      ->capture_default_str()
+      ->excludes(app->get_option("--state"));
   app->add_option("--seconds", f->seconds, "simulated (and shown) time [s]")->capture_default_str();
   app->add_option("--fps", f->fps, "frames per second; seconds x fps frames")->capture_default_str();
   app->add_option("--compare", f->compare, "second policy file (e.g. an LQR) from the same state");
   app->add_option("--layout", f->layout, "with --compare: beside | overlay")
       ->capture_default_str()
-      ->check(CLI::IsMember({"beside", "overlay"}));
+      ->check(CLI::IsMember({"beside", "overlay"}))
+      ->needs(app->get_option("--compare"));
   app->add_option("--force", f->force, "constant cart force [N], without a policy");
-  app->add_option("--force-csv", f->force_csv, "one force [N] per line per 0.02 s step, without a policy");
+  app->add_option("--force-csv", f->force_csv, "one force [N] per line per 0.02 s step, without a policy")
+      ->excludes(app->get_option("--force"));
   app->add_option("--trajectory", f->trajectory, "also write the policy's trajectory (t, state, force) as CSV");
   add_test_error_option(*app, f->test_error, "(default: the policy's)");
   app->add_option("--title", f->title, "title above the picture (default: the system)");

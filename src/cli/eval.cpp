@@ -148,7 +148,9 @@ void add_eval(CLI::App& root, Runner& run) {
   app->add_flag("--torchscript", f->torchscript,
                 "run the TorchScript module even for nlinkrl policy files (slower; for checks)");
   app->add_option("--dump-actions", f->dump_actions, "write states and forces of a fixed batch as CSV");
-  app->add_option("--dump-count", f->dump_count, "states in the --dump-actions batch")->capture_default_str();
+  app->add_option("--dump-count", f->dump_count, "states in the --dump-actions batch")
+      ->capture_default_str()
+      ->needs(app->get_option("--dump-actions"));  // refused, not ignored, without it
   app->add_option("--trace", f->trace, "write the trajectory of test --trace-test as CSV (t, state, force per step)");
   app->add_option("--trace-test", f->trace_test, "the test --trace writes, 1..tests (as numbered in the table)")
       ->needs(app->get_option("--trace"));

@@ -302,7 +302,9 @@ void add_zone(CLI::App& root, Runner& run) {
   add_test_error_option(*app, f->test_error, "(default: the policy's)");
   app->add_option("--batch", f->batch, "tests simulated together per thread")->capture_default_str();
   app->add_option("--plot-script", f->plot_script, "plotting script (default tools/plot_zone.py)");
-  app->add_flag("--no-plot", f->no_plot, "write only zone.csv and zone.json");
+  app->add_flag("--no-plot", f->no_plot, "write only zone.csv and zone.json")  // nothing to draw on or with
+      ->excludes(app->get_option("--overlay"))
+      ->excludes(app->get_option("--plot-script"));
   app->add_flag("--torchscript", f->torchscript,
                 "run the TorchScript module even for nlinkrl policy files (slower; for checks)");
   add_model_options(*app, f->model, false);

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "nlinkrl/curriculum/decay.hpp"
 #include "nlinkrl/env/model_fields.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/read_file.hpp"
@@ -346,6 +347,7 @@ void TrainConfig::validate() const {
   require(!(!cl.values.empty() && !cl.adaptive && cl.decay_steps <= 0),
           "curriculum.values needs decay_steps > 0 (or adaptive = true)");
   require(cl.factor > 0 && cl.factor <= 1, fmt::format("curriculum.factor must be in (0, 1], got {}", cl.factor));
+  (void)parse_decay_function(cl.function);  // its one-line error for a bad name, with a curriculum on or not
   require(cl.damping >= 0, fmt::format("curriculum.damping must be >= 0, got {}", cl.damping));
   cl.adaptive_params.check("curriculum.", "adaptive_");
 }
