@@ -9,10 +9,11 @@ force) and its test error of paper 2.3. The picture: rail with the +-chi_x limit
 links, the force as an arrow scaled to +-f_cart, the time, the verdict in the last quarter,
 and under it strip charts of x, phi1..phiN and the force. Two runs (--compare) are drawn
 beside each other or overlaid. Nothing is simulated here. The output is written to a
-temporary name and renamed. Any failure is one line on stderr, "animate.py: error: ...".
+temporary name and renamed by the C++ writer's rules (tools/atomic_output.py). Any failure is one line on stderr, "animate.py: error: ...".
 """
 import argparse
 import csv
+import errno
 import json
 import os
 import shutil
@@ -35,6 +36,8 @@ try:
 except ImportError as e:  # a fresh machine without tools/setup.sh
     package = {"PIL": "Pillow (apt-get install python3-pil)", "numpy": "numpy (apt-get install python3-numpy)"}
     fail(f"needs {package.get(e.name, 'matplotlib (apt-get install python3-matplotlib)')}")
+
+from atomic_output import OutputError, write_output  # noqa: E402 (beside this script)
 
 COLOURS = ["tab:blue", "tab:orange"]  # run 1, run 2
 Q_COLOURS = ["k", "tab:purple", "tab:cyan", "tab:olive", "tab:brown", "tab:pink"]  # x, phi1..
@@ -259,22 +262,21 @@ def main():
         except ImportError:
             fail("GIF needs Pillow (apt-get install python3-pil)")
     fig, scenes, lines, size = build(spec)
-    # nlinkrl names the temporary (and removes it if this script is killed); run by hand, its own
-    tmp = spec.get("tmp") or os.path.join(os.path.dirname(os.path.abspath(a.out)),
-                                           f".{os.path.basename(a.out)}.{os.getpid()}.tmp")
-    try:
+
+    def draw(tmp):
         if ext == ".gif":
             write_gif(tmp, spec, frames(spec, fig, scenes, lines))
         else:
             write_mp4(tmp, spec, frames(spec, fig, scenes, lines), size)
-        with open(tmp, "rb+") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, a.out)
-    except OSError as e:
-        fail(f"cannot write {a.out}: {e.strerror}")
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+        if os.path.getsize(tmp) == 0:
+            raise OSError(errno.EIO, "the drawing wrote nothing")
+
+    # nlinkrl names the temporary (and removes it if this script is killed); the C++ writer's
+    # rules decide where the picture goes (a symlink followed, a device written through).
+    try:
+        write_output(a.out, draw, spec.get("tmp"))
+    except OutputError as e:
+        fail(str(e))
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ Usage: /usr/bin/python3 tools/plot_zone.py DIR/zone.csv [--json DIR/zone.json]
 
 Cell colour = fraction of passed tests (0..1, colour bar); the 0.9 contour of this zone is
 drawn in white, the overlay's 0.9 contour (e.g. the unmodified system's) in red.
-Uses Debian's matplotlib (run with /usr/bin/python3). The PNG is written atomically.
+Uses Debian's matplotlib (run with /usr/bin/python3). The PNG is written by the C++ writer's rules (tools/atomic_output.py).
 """
 import argparse
 import csv
@@ -25,6 +25,8 @@ except ImportError as e:  # a machine without tools/setup.sh: one line, not a tr
     print(f"plot_zone.py: error: needs {package.get(e.name, 'matplotlib (apt-get install python3-matplotlib)')}",
           file=sys.stderr)
     sys.exit(2)
+
+from atomic_output import OutputError, write_output  # noqa: E402 (beside this script)
 
 UNITS = {"x": "m", "xdot": "m/s"}
 PRETTY = {"x": "x", "xdot": r"\dot{x}"}
@@ -115,9 +117,13 @@ def main():
             meta.get("area_units", ""))
     axes.set_title(title + ("\n" + sub if sub else ""), fontsize=10)
     fig.tight_layout()
-    tmp = "%s.tmp.%d.png" % (out, os.getpid())
-    fig.savefig(tmp)
-    os.replace(tmp, out)
+    # The C++ writer's rules (tools/atomic_output.py): a temporary beside the target, renamed;
+    # a symlink followed; a device written through; any failure one line and exit 2.
+    try:
+        write_output(out, lambda tmp: fig.savefig(tmp, format="png"))
+    except OutputError as e:
+        print("plot_zone: error: %s" % e, file=sys.stderr)
+        sys.exit(2)
     print("plot_zone: wrote %s" % out)
 
 
