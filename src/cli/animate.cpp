@@ -24,6 +24,7 @@
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/parse.hpp"
+#include "nlinkrl/util/same_file.hpp"
 
 namespace nlinkrl::cli {
 namespace {
@@ -183,8 +184,8 @@ nlohmann::json drawing_spec(const AnimateFlags& f, const PendulumModel& model, c
   for (size_t i = 0; i < runs.size(); ++i) {
     const Run& r = runs[i];
     const std::string csv_path = tmp + fmt::format(".{}.csv", i);
-    write_file_atomic(csv_path, trajectory_csv(model, r));
     temps.push_back(csv_path);
+    write_file_atomic(csv_path, trajectory_csv(model, r));
     const bool pass = !r.record.failed && r.record.steps >= steps;
     spec["runs"].push_back({{"label", r.label},
                             {"csv", csv_path},
@@ -219,6 +220,9 @@ std::vector<Run> simulate_runs(const AnimateFlags& f, const PendulumModel& model
 int run_animate(const AnimateFlags& f, const CLI::App& app) {
   use_threads(1);
   const long frames = check_flags(f, app);
+  refuse_output_overwriting({{"the policy", f.policy}, {"--compare", f.compare}, {"--force-csv", f.force_csv},
+                             {"--script", f.script}},
+                            {{"--out", f.out}, {"--trajectory", f.trajectory}});
 
   std::optional<LoadedPolicy> loaded, other;
   ModelOptions mo = f.model;
@@ -261,26 +265,29 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
                                                             : TestError::kPositions);
   const std::vector<Run> runs = simulate_runs(f, model, s0, steps, given, protocol, loaded, other);
 
-  // The script's inputs beside the output, under a temporary name (removed when it is done).
-  const std::string tmp =
-      (out_dir / fmt::format(".{}.animate-{}", fs::path(f.out).filename().string(), ::getpid())).string();
-  std::vector<std::string> temps;
-  const nlohmann::json spec = drawing_spec(f, model, protocol, frames, steps, runs, tmp, temps);
+  // The script's inputs beside the output, under a temporary name removed on every way out:
+  // here by the guard, on SIGINT/SIGTERM/SIGHUP by run_python_script, and after a SIGKILL by
+  // the next animate into this folder (the name holds the dead process's id).
+  const std::string name = fs::path(f.out).filename().string();
+  remove_stale_temporaries(out_dir.string(), fmt::format(".{}.animate-", name), true);
+  const std::string tmp = (out_dir / fmt::format(".{}.animate-{}", name, ::getpid())).string();
+  struct Temporaries {
+    std::vector<std::string> paths;
+    ~Temporaries() {
+      for (const auto& t : paths) std::remove(t.c_str());
+    }
+  } temps;
+  temps.paths = {tmp + ".json", tmp + ".render"};  // .render: what the script writes before its rename
+  nlohmann::json spec = drawing_spec(f, model, protocol, frames, steps, runs, tmp, temps.paths);
+  spec["tmp"] = tmp + ".render";
   if (!f.trajectory.empty()) write_file_atomic(f.trajectory, trajectory_csv(model, runs[0]));
   const std::string json_path = tmp + ".json";
   write_file_atomic(json_path, spec.dump(2) + "\n");
-  temps.push_back(json_path);
 
   const auto t0 = std::chrono::steady_clock::now();
-  try {
-    // The script's output is shown only when it fails, as the error's one line (its last).
-    const ScriptResult r = run_python_script(script, {json_path, "--out", f.out});
-    if (r.exit_code != 0) throw UserError(r.error_line(script));
-  } catch (...) {
-    for (const auto& t : temps) std::remove(t.c_str());
-    throw;
-  }
-  for (const auto& t : temps) std::remove(t.c_str());
+  // The script's output is shown only when it fails, as the error's one line (its last).
+  const ScriptResult r = run_python_script(script, {json_path, "--out", f.out}, temps.paths);
+  if (r.exit_code != 0) throw UserError(r.error_line(script));
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::error_code ec;
   const auto bytes = fs::file_size(f.out, ec);
@@ -304,15 +311,21 @@ void add_animate(CLI::App& root, Runner& run) {
   app->add_option("--state", f->state,
                   "initial state x,phi1..phiN,xdot,phi1dot..phiNdot (default: test 1 of `eval --seed`); "
                   "write --state=-0.1,... for a leading minus");
-  app->add_option("--seed", f->seed, "seed of the random test state when --state is not given")->capture_default_str();
+  // A flag another choice makes meaningless is declared so (needs / excludes): CLI11 refuses
+  // it in one line at parse time instead of ignoring it (issue 38 class 10).
+  app->add_option("--seed", f->seed, "seed of the random test state when --state is not given")
+      ->capture_default_str()
+      ->excludes(app->get_option("--state"));
   app->add_option("--seconds", f->seconds, "simulated (and shown) time [s]")->capture_default_str();
   app->add_option("--fps", f->fps, "frames per second; seconds x fps frames")->capture_default_str();
   app->add_option("--compare", f->compare, "second policy file (e.g. an LQR) from the same state");
   app->add_option("--layout", f->layout, "with --compare: beside | overlay")
       ->capture_default_str()
-      ->check(CLI::IsMember({"beside", "overlay"}));
+      ->check(CLI::IsMember({"beside", "overlay"}))
+      ->needs(app->get_option("--compare"));
   app->add_option("--force", f->force, "constant cart force [N], without a policy");
-  app->add_option("--force-csv", f->force_csv, "one force [N] per line per 0.02 s step, without a policy");
+  app->add_option("--force-csv", f->force_csv, "one force [N] per line per 0.02 s step, without a policy")
+      ->excludes(app->get_option("--force"));
   app->add_option("--trajectory", f->trajectory, "also write the policy's trajectory (t, state, force) as CSV");
   add_test_error_option(*app, f->test_error, "(default: the policy's)");
   app->add_option("--title", f->title, "title above the picture (default: the system)");

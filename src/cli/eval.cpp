@@ -17,6 +17,7 @@
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/random.hpp"
+#include "nlinkrl/util/same_file.hpp"
 
 namespace nlinkrl::cli {
 namespace {
@@ -57,6 +58,7 @@ std::string trace_csv(const PendulumModel& model, Controller& controller, const 
 
 int run_eval(const EvalFlags& f, const CLI::App& app) {
   use_threads(1);
+  refuse_output_overwriting({{"the policy", f.policy}}, {{"--dump-actions", f.dump_actions}, {"--trace", f.trace}});
   LoadedPolicy loaded = load_policy(f.policy);
   auto [mo, task, n_test] = policy_system(loaded.meta, f.model, app);
   if (app.count("--max-test-error")) task.max_test_error = f.max_test_error;
@@ -146,7 +148,9 @@ void add_eval(CLI::App& root, Runner& run) {
   app->add_flag("--torchscript", f->torchscript,
                 "run the TorchScript module even for nlinkrl policy files (slower; for checks)");
   app->add_option("--dump-actions", f->dump_actions, "write states and forces of a fixed batch as CSV");
-  app->add_option("--dump-count", f->dump_count, "states in the --dump-actions batch")->capture_default_str();
+  app->add_option("--dump-count", f->dump_count, "states in the --dump-actions batch")
+      ->capture_default_str()
+      ->needs(app->get_option("--dump-actions"));  // refused, not ignored, without it
   app->add_option("--trace", f->trace, "write the trajectory of test --trace-test as CSV (t, state, force per step)");
   app->add_option("--trace-test", f->trace_test, "the test --trace writes, 1..tests (as numbered in the table)")
       ->needs(app->get_option("--trace"));

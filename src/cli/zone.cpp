@@ -21,6 +21,8 @@
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/parse.hpp"
+#include "nlinkrl/util/read_file.hpp"
+#include "nlinkrl/util/same_file.hpp"
 
 namespace nlinkrl::cli {
 namespace {
@@ -109,6 +111,11 @@ std::string overlay_for(const std::string& given, const std::string& an, const s
     path = fs::exists(sub) ? sub.string() : (fs::path(path) / "zone.csv").string();
   }
   if (!fs::exists(path)) throw UserError(fmt::format("--overlay: '{}' does not exist", path));
+  try {
+    require_regular_input(path);
+  } catch (const UserError& e) {
+    throw UserError(fmt::format("--overlay: {}", e.what()));
+  }
   std::ifstream in(path, std::ios::binary);
   std::string header;
   std::getline(in, header);
@@ -182,8 +189,12 @@ bool plot_zone(const std::string& script, const fs::path& dir, const std::string
                                 (dir / "zone.png").string()};
   if (!overlay.empty()) args.insert(args.end(), {"--overlay", overlay});
   const ScriptResult plot = run_python_script(script, args);
-  std::fwrite(plot.output.data(), 1, plot.output.size(), stdout);
-  if (plot.exit_code == 0) return true;
+  // Its output is shown only on success: a failure's traceback is not for stdout, its last
+  // line is the error below.
+  if (plot.exit_code == 0) {
+    std::fwrite(plot.output.data(), 1, plot.output.size(), stdout);
+    return true;
+  }
   fmt::print(stderr, "nlinkrl: error: no zone.png: {} (zone.csv and zone.json are written)\n", plot.error_line(script));
   return false;
 }
@@ -232,7 +243,13 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
     if (ec) throw UserError(fmt::format("--out: cannot create directory '{}'", dir.string()));
     zones.emplace_back(spec, dir);
   }
-  for (auto& [spec, dir] : zones) overlay_for(f.overlay, spec.axis[0].name, spec.axis[1].name);
+  for (auto& [spec, dir] : zones) {
+    const std::string overlay = overlay_for(f.overlay, spec.axis[0].name, spec.axis[1].name);
+    refuse_output_overwriting({{"the policy", f.policy}, {"--overlay", overlay}, {"--plot-script", f.plot_script}},
+                              {{"--out", (dir / "zone.csv").string()},
+                               {"--out", (dir / "zone.json").string()},
+                               {"--out", (dir / "zone.png").string()}});
+  }
 
   bool plot_failed = false;  // every map is still computed and written
   for (auto& [spec, dir] : zones) {
@@ -285,7 +302,9 @@ void add_zone(CLI::App& root, Runner& run) {
   add_test_error_option(*app, f->test_error, "(default: the policy's)");
   app->add_option("--batch", f->batch, "tests simulated together per thread")->capture_default_str();
   app->add_option("--plot-script", f->plot_script, "plotting script (default tools/plot_zone.py)");
-  app->add_flag("--no-plot", f->no_plot, "write only zone.csv and zone.json");
+  app->add_flag("--no-plot", f->no_plot, "write only zone.csv and zone.json")  // nothing to draw on or with
+      ->excludes(app->get_option("--overlay"))
+      ->excludes(app->get_option("--plot-script"));
   app->add_flag("--torchscript", f->torchscript,
                 "run the TorchScript module even for nlinkrl policy files (slower; for checks)");
   add_model_options(*app, f->model, false);

@@ -14,8 +14,10 @@
 
 #include "nlinkrl/config/preset.hpp"
 #include "nlinkrl/config/settings.hpp"
+#include "nlinkrl/curriculum/decay.hpp"
 #include "nlinkrl/env/model_fields.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/read_file.hpp"
 #include "nlinkrl/util/toml_integer.hpp"
 
 namespace nlinkrl {
@@ -117,8 +119,9 @@ TrainConfig config_from_layers(const std::vector<ConfigLayer>& layers, int links
 namespace {
 
 toml::table parse_toml_file(const std::string& path) {
+  const std::string text = read_file(path);  // a regular file within the cap (/dev/zero is not)
   try {
-    return toml::parse_file(path);
+    return toml::parse(text, path);
   } catch (const toml::parse_error& e) {
     const auto& src = e.source();
     throw UserError(fmt::format("{}:{}:{}: {}", path, src.begin.line, src.begin.column,
@@ -206,6 +209,7 @@ void TrainConfig::validate() const {
   require(cl.values.empty() || cl.schedule.empty(), "curriculum: give values or schedule, not both");
   require(!(!cl.values.empty() && !cl.adaptive && cl.decay_steps <= 0),
           "curriculum.values needs decay_steps > 0 (or adaptive = true)");
+  (void)parse_decay_function(cl.function);  // its one-line error for a bad name, with a curriculum on or not
   cl.adaptive_params.check("curriculum.", "adaptive_");
 }
 

@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <limits>
 #include <chrono>
 #include <filesystem>
 #include <map>
@@ -18,6 +22,7 @@
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/dir_lock.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/parse.hpp"
 #include "nlinkrl/util/read_file.hpp"
 
 namespace nlinkrl {
@@ -75,6 +80,47 @@ void claim_directory(const SweepSpec& spec, const std::string& dir, const SweepO
   write_file_atomic(shard_file, shard.dump(2) + "\n");
 }
 
+// What a merge leaves in its folder; merge.json marks it as one.
+constexpr const char* kMergeMarker = "merge.json";
+
+bool merge_file_name(const std::string& name) {
+  for (const char* keep : {".lock", "spec.toml", "results.csv", kMergeMarker}) {
+    const std::string k = keep;
+    if (name == k) return true;
+    // a temporary of an interrupted merge: NAME.tmp.PID
+    const std::string tmp = k + ".tmp.";
+    if (name.rfind(tmp, 0) == 0 && name.size() > tmp.size() &&
+        name.find_first_not_of("0123456789", tmp.size()) == std::string::npos)
+      return true;
+  }
+  return false;
+}
+
+// A merge writes only into a new or empty folder, or over an earlier merge of the same spec:
+// never into a shard or a sweep (their cells/ would sit beside another spec's results).
+void check_merge_target(const std::string& out, const std::string& spec_text) {
+  std::error_code ec;
+  const auto st = fs::symlink_status(out, ec);
+  if (ec || !fs::exists(st)) return;
+  if (!fs::is_directory(fs::status(out, ec)))
+    throw UserError(fmt::format("--out '{}' exists and is not a folder", out));
+  bool marked = false;
+  for (const auto& e : fs::directory_iterator(out, ec)) {
+    const std::string name = e.path().filename().string();
+    if (!merge_file_name(name))
+      throw UserError(fmt::format("--out '{}' is not empty and not an earlier merge (it holds '{}'); merge into a new or "
+                                  "empty folder",
+                                  out, name));
+    marked |= name == kMergeMarker;
+  }
+  if (ec) throw UserError(fmt::format("cannot list '{}': {}", out, ec.message()));
+  const bool has_spec = fs::exists(out + "/spec.toml");
+  if (has_spec && !marked)
+    throw UserError(fmt::format("--out '{}' holds a sweep, not an earlier merge; merge into a new or empty folder", out));
+  if (has_spec && read_file(out + "/spec.toml") != spec_text)
+    throw UserError(fmt::format("--out '{}' holds the merge of another sweep (its spec.toml differs); use a new --out", out));
+}
+
 }  // namespace
 
 std::vector<std::string> results_header(const SweepSpec& spec) {
@@ -83,6 +129,59 @@ std::vector<std::string> results_header(const SweepSpec& spec) {
   if (!seed_is_axis(spec)) h.push_back("seed");
   h.insert(h.end(), kOutcome.begin(), kOutcome.end());
   return h;
+}
+
+namespace {
+
+bool results_whole_number(const std::string& v, unsigned long long max) {
+  if (v.empty() || v.size() > 20 || v.find_first_not_of("0123456789") != std::string::npos) return false;
+  errno = 0;
+  const unsigned long long n = std::strtoull(v.c_str(), nullptr, 10);
+  return errno == 0 && n <= max;
+}
+
+}  // namespace
+
+ResultRowCheck results_row_check(const SweepSpec& spec) {
+  const std::vector<std::string> header = results_header(spec);
+  const std::size_t n_axis = spec.axis_columns().size();
+  const long size = spec.size();
+  return [header, n_axis, size, &spec](const std::vector<std::string>& f) -> std::string {
+    if (f.size() != header.size()) return fmt::format("{} values where the header has {}", f.size(), header.size());
+    const long cell = std::strtol(f[0].c_str(), nullptr, 10);
+    if (!results_whole_number(f[0], static_cast<unsigned long long>(size) - 1))
+      return fmt::format("cell '{}' is not a cell of this sweep (0..{})", excerpt(f[0]), size - 1);
+    const auto labels = spec.labels(cell);
+    for (std::size_t c = 0; c < n_axis; ++c)
+      if (f[1 + c] != labels[c])
+        return fmt::format("{} = '{}' is not cell {}'s value '{}'", header[1 + c], excerpt(f[1 + c]), cell, labels[c]);
+    constexpr auto kInt = static_cast<unsigned long long>(std::numeric_limits<int>::max());
+    constexpr auto kLong = static_cast<unsigned long long>(std::numeric_limits<long>::max());
+    for (std::size_t c = 1 + n_axis; c < header.size(); ++c) {
+      const std::string& name = header[c];
+      const std::string& v = f[c];
+      bool ok = true;
+      if (name == "seed") ok = results_whole_number(v, std::numeric_limits<std::uint64_t>::max());
+      else if (name == "success") ok = v == "true" || v == "false";
+      else if (name == "timesteps") ok = results_whole_number(v, kLong);
+      else if (name == "wall_s") {
+        char* stop = nullptr;
+        const double w = v.empty() ? -1 : std::strtod(v.c_str(), &stop);
+        ok = !v.empty() && *stop == '\0' && std::isfinite(w) && w >= 0;
+      } else ok = results_whole_number(v, kInt);  // the pass and test counts, evaluations
+      if (!ok) return fmt::format("{} = '{}' is not {}", name, excerpt(v),
+                                  name == "success" ? "true or false"
+                                  : name == "wall_s" ? "a finite number >= 0" : "a whole number >= 0");
+    }
+    for (const char* which : {"eval", "reeval"}) {
+      const auto at = [&](const std::string& col) {
+        return std::stoull(f[std::find(header.begin(), header.end(), col) - header.begin()]);
+      };
+      if (at(fmt::format("{}_passed", which)) > at(fmt::format("{}_tests", which)))
+        return fmt::format("{}_passed is more than {}_tests", which, which);
+    }
+    return "";
+  };
 }
 
 SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const SweepOptions& o) {
@@ -98,7 +197,7 @@ SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const Sweep
   if (ec) throw UserError(fmt::format("cannot create sweep directory '{}': {}", dir, ec.message()));
   const DirectoryLock lock(dir, "sweep");  // before anything in it is read or removed
   claim_directory(spec, dir, o);
-  ResultsFile results(dir + "/results.csv", join_csv(results_header(spec)));
+  ResultsFile results(dir + "/results.csv", join_csv(results_header(spec)), results_row_check(spec));
   std::set<long> done;
   for (const auto& r : results.rows()) done.insert(r.cell);
   std::vector<const SweepCell*> pending;
@@ -119,6 +218,7 @@ SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const Sweep
   }
 
   std::atomic<std::size_t> next{0};
+  std::atomic<long> internal{0};
   std::mutex print;
   long finished = 0;
   auto worker = [&] {
@@ -142,6 +242,11 @@ SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const Sweep
         outcome += fmt::format(", {:.1f} s", summary.wall_s);
       } catch (const std::exception& e) {
         ok = false;
+        // A UserError (a full disk, a diverged training) or a file system's refusal is the
+        // cell's input or machine; any other exception is nlinkrl's own fault, which the exit
+        // code keeps apart.
+        if (dynamic_cast<const UserError*>(&e) == nullptr && dynamic_cast<const fs::filesystem_error*>(&e) == nullptr)
+          ++internal;
         std::string what = e.what();
         outcome = "FAILED: " + what.substr(0, what.find('\n'));
       }
@@ -163,6 +268,7 @@ SweepReport run_sweep(const SweepSpec& spec, const std::string& dir, const Sweep
   for (int j = 0; j < n_threads; ++j) threads.emplace_back(worker);
   for (auto& t : threads) t.join();
   report.ran = finished - report.failed;
+  report.failed_internal = internal;
   report.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return report;
 }
@@ -190,22 +296,26 @@ MergeReport merge_sweeps(const std::vector<std::string>& dirs, const std::string
   for (const auto& d : dirs) {
     const std::string file = d + "/results.csv";
     if (!fs::exists(file)) continue;  // a shard that never started: its cells are missing
-    std::string found;
-    for (auto& r : read_results(file, found)) {
-      if (found != header) throw UserError(fmt::format("'{}' has other columns than its spec", file));
-      if (r.cell < 0 || r.cell >= spec.size())
-        throw UserError(fmt::format("'{}' has cell {} outside the grid", file, r.cell));
+    int torn = 0;  // a shard killed mid-write: its last line's cell is missing, as if never run
+    for (auto& r : read_results(file, header, results_row_check(spec), &torn))
       if (!rows.emplace(r.cell, std::move(r.fields)).second) ++report.duplicates;
-    }
   }
   for (long c = 0; c < spec.size(); ++c)
     if (!rows.count(c)) report.missing.push_back(c);
   report.present = static_cast<long>(rows.size());
+  // A folder without a .lock is checked before the lock is taken, so that a foreign folder
+  // does not even get one; every folder is checked under it (a sweep may start in between).
   std::error_code ec;
+  if (!fs::exists(out + "/.lock", ec)) check_merge_target(out, spec_text);
   fs::create_directories(out, ec);
   if (ec) throw UserError(fmt::format("cannot create '{}': {}", out, ec.message()));
+  const DirectoryLock lock(out, "sweep");  // a running sweep (or merge) there holds it
+  check_merge_target(out, spec_text);
   std::string text = header + "\n";
   for (const auto& [c, f] : rows) text += join_csv(f) + "\n";
+  // The marker first: a merge interrupted after it can be repeated into the same folder.
+  nlohmann::json marker = {{"merged_from", dirs}, {"cells_total", spec.size()}};
+  write_file_atomic(out + "/" + kMergeMarker, marker.dump(2) + "\n");
   write_file_atomic(out + "/spec.toml", spec_text);
   write_file_atomic(out + "/results.csv", text);
   return report;

@@ -36,6 +36,7 @@
 #include "nlinkrl/train/progress_row.hpp"
 #include "nlinkrl/rl/rollout_buffer.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
+#include "nlinkrl/util/dir_lock.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/fixed_math.hpp"
 #include "nlinkrl/util/parse.hpp"
@@ -765,6 +766,12 @@ TrainSummary train(const TrainConfig& config, const std::string& run_dir, bool r
   std::error_code ec;
   fs::create_directories(run_dir, ec);
   if (ec) throw UserError(fmt::format("cannot create run directory '{}': {}", run_dir, ec.message()));
+  // One training per folder, as one sweep per folder: two resumes of one run would both write
+  // its checkpoints and progress.csv.
+  const DirectoryLock lock(run_dir, "training");
+  // Temporaries of an earlier process of this run killed mid-write (progress.csv.tmp.PID):
+  // under the lock nobody else writes here, and their process is gone.
+  for (const std::string& d : {run_dir, run_dir + "/checkpoints"}) remove_stale_temporaries(d, ".tmp.", false);
   if (config.attempts > 1) return train_attempts(config, run_dir, resume, options);
   return TrainingRun(config, run_dir, options).run(resume);
 }

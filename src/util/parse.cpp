@@ -3,11 +3,12 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
+#include <sstream>
 
 #include <fmt/format.h>
 
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/read_file.hpp"
 
 namespace nlinkrl {
 namespace {
@@ -21,6 +22,11 @@ std::string trim(const std::string& s) {
 
 }  // namespace
 
+std::string excerpt(const std::string& value, std::size_t max_bytes) {
+  if (value.size() <= max_bytes) return value;
+  return fmt::format("{}... ({} bytes)", value.substr(0, max_bytes), value.size());
+}
+
 double parse_double(const std::string& token, const std::string& what) {
   const std::string t = trim(token);
   if (t.empty()) throw UserError(fmt::format("{}: empty value", what));
@@ -28,7 +34,7 @@ double parse_double(const std::string& token, const std::string& what) {
   char* end = nullptr;
   const double v = std::strtod(t.c_str(), &end);
   if (end != t.c_str() + t.size() || errno == ERANGE || !std::isfinite(v))
-    throw UserError(fmt::format("{}: '{}' is not a finite number", what, t));
+    throw UserError(fmt::format("{}: '{}' is not a finite number", what, excerpt(t)));
   return v;
 }
 
@@ -45,8 +51,12 @@ std::vector<double> parse_double_list(const std::string& text, const std::string
 }
 
 std::vector<double> read_number_lines(const std::string& path, const std::string& what) {
-  std::ifstream in(path);
-  if (!in) throw UserError(fmt::format("{}: cannot read '{}'", what, path));
+  std::istringstream in;
+  try {
+    in.str(read_file(path));
+  } catch (const UserError& e) {
+    throw UserError(fmt::format("{}: {}", what, e.what()));
+  }
   std::vector<double> out;
   std::string line;
   int number = 0;
