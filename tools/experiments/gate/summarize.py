@@ -15,19 +15,20 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("dirs", nargs="+")
     ap.add_argument("--by", default="model.links", help="columns to group by, comma-separated")
+    ap.add_argument("--links", default="", help="the number of links when the sweep fixes it (no column)")
     a = ap.parse_args()
     by = a.by.split(",")
     groups = defaultdict(list)
     for d in a.dirs:
         with open(f"{d}/results.csv", newline="") as f:
             for row in csv.DictReader(f):
-                groups[(d,) + tuple(row[c] for c in by)].append(row)
+                groups[(d,) + tuple(row.get(c, a.links if c == "model.links" else "") for c in by)].append(row)
     print(f"| sweep | {' | '.join(by)} | successes | mean ± SE | median | mean / paper |")
     print("|---" * (len(by) + 5) + "|")
     for key in sorted(groups, key=lambda k: (k[0],) + tuple(float(x) if x.replace('.', '').isdigit() else x for x in k[1:])):
         rows = groups[key]
         t = [int(r["timesteps"]) for r in rows if r["success"] == "true"]
-        links = rows[0].get("model.links", "")
+        links = rows[0].get("model.links", a.links)
         if t:
             se = statistics.stdev(t) / math.sqrt(len(t)) if len(t) > 1 else 0.0
             mean = statistics.mean(t)
