@@ -337,6 +337,10 @@ if(Python_FOUND AND pybind11_FOUND)
     set_tests_properties(python_gymnasium_${tag} PROPERTIES ENVIRONMENT "${NLINKRL_PYTHONPATH}" TIMEOUT 600
                          SKIP_RETURN_CODE 77)
   endforeach()
+  # SB3 trains with LibTorch's Python, which the sanitizer runtimes preloaded into an
+  # uninstrumented interpreter do not cover, and pip builds its own uninstrumented module:
+  # these three run in the normal suite only.
+  if(NOT NLINKRL_SANITIZE)
   add_test(NAME python_sb3
     COMMAND ${Python_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/python/test_sb3.py --thirdparty ${NLINKRL_THIRDPARTY})
   set_tests_properties(python_sb3 PROPERTIES ENVIRONMENT "${NLINKRL_PYTHONPATH}" TIMEOUT 600 SKIP_RETURN_CODE 77)
@@ -350,6 +354,7 @@ if(Python_FOUND AND pybind11_FOUND)
     COMMAND ${Python_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/python/test_pip.py --source ${CMAKE_SOURCE_DIR}
             --build ${CMAKE_BINARY_DIR} --nlinkrl $<TARGET_FILE:nlinkrl>)
   set_tests_properties(python_pip_install PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+  endif()
 else()
   message(STATUS "nlinkrl Python module: skipped (needs python3-dev and pybind11-dev: tools/setup.sh)")
 endif()
