@@ -243,3 +243,40 @@ TEST_CASE("a failing drawing script or benchmark filter: one line on stderr, not
   inputs_one_line_error("bench env --filter '[' --repetitions 1", "--filter '[' is not a valid regular expression");
   fs::remove_all(dir);
 }
+
+// Issue 38 class 6: under an address-space limit OpenBLAS's allocator used to retry forever at
+// 100 % CPU (and LibTorch's thread pool to wait for a thread it could not start). Now the room
+// is checked first (util/threads.cpp): one line and exit 2, or the command runs; never a spin.
+// The limits bracket this machine's threshold (about 900 MB); timeout 60 marks a spin.
+TEST_CASE("an address-space limit is one line or a run, never a spin", "[reliability][inputs][ulimit]") {
+#ifdef NLINKRL_TEST_SANITIZED
+  WARN("skipped in the sanitized build: ASan's shadow memory cannot start under ulimit -v");
+  return;
+#endif
+  const std::string dir = nlinkrl::test::fresh_dir("rel", "ulimit", true);
+  int refused = 0;
+  for (const char* limit : {"800000", "900000", "1200000"}) {
+    for (const std::string& cmd : {"eval " + kPolicyIn + " --tests 2 --n-eval 50",
+                                   "zone " + kPolicyIn + " --grid 2 --tests-per-cell 1 --n-eval 50 --no-plot --out " + dir + "/z",
+                                   "animate " + kPolicyIn + " --seconds 0.2 --fps 5 --out " + dir + "/a.gif"}) {
+      const std::string shell = std::string("ulimit -v ") + limit + "; exec timeout 60 " + NLINKRL_BINARY + " " + cmd;
+      nlinkrl::test::CliResult r{-1, ""};
+      FILE* pipe = popen(("bash -c '" + shell + "' 2>&1").c_str(), "r");
+      REQUIRE(pipe != nullptr);
+      char buf[4096];
+      for (size_t n; (n = fread(buf, 1, sizeof buf, pipe)) > 0;) r.out.append(buf, n);
+      const int status = pclose(pipe);
+      r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      INFO(shell << "\n" << r.out);
+      CHECK(r.code != 124);  // timeout: the spin
+      if (r.code == 2) {
+        CHECK(count_lines(r.out) == 1);
+        CHECK_THAT(r.out, Catch::StartsWith("nlinkrl: error: the address-space limit (ulimit -v "));
+        ++refused;
+      } else {
+        CHECK(r.code == 0);
+      }
+    }
+  }
+  CHECK(refused >= 3);  // 800000 (this issue's case) is refused for each command
+}
