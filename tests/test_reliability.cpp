@@ -406,7 +406,7 @@ TEST_CASE("policy metadata: every field's type, range and agreement with the fil
   with([](auto& m) { m["state_names"] = {"x", "phi1", "xdot"}; }, "state_names is not the 4 names of a 1-link state");
   with([](auto& m) { m["kind"] = "torchscript"; }, "kind 'torchscript' is not ppo or lqr");
   with([](auto& m) { m["action"] = "bang-bang"; }, "action 'bang-bang' is not continuous or discrete");
-  with([](auto& m) { m["model"]["dt"] = 1e308; }, "dt must be > 0 and at most 1 s");
+  with([](auto& m) { m["model"]["dt"] = 1e308; }, "dt must be > 0 and at most 1e3 s");
   with([](auto& m) { m["model"]["gravity"] = 1e308; }, "gravity must be >= 0 and at most 1e3");
   with([](auto& m) { m["task"]["x_init"] = 1e308; }, "x_init must be >= 0 and at most 10");
   with([](auto& m) { m["task"]["chi_x"] = 1e308; }, "chi_x must be > 0 and at most 1e3");

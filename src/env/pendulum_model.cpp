@@ -104,7 +104,7 @@ PendulumModel::PendulumModel(const ModelOptions& o, const TaskParams& task)
   // Generalized-alpha: one implicit step per RL step by default, as the paper's Exudyn runs.
   if (options_.substeps == 0)
     options_.substeps = integrator_ == Integrator::kRk4 ? default_substeps(o.links) : 1;
-  require(positive_finite(o.dt) && o.dt <= 1, fmt::format("dt must be > 0 and at most 1 s, got {}", o.dt));
+  require(positive_finite(o.dt) && o.dt <= 1e3, fmt::format("dt must be > 0 and at most 1e3 s, got {}", o.dt));
   require(positive_finite(task.force_max) && task.force_max <= 1e6,
           fmt::format("force range must be > 0 and at most 1e6 N, got {}", task.force_max));
   require(positive_finite(task.chi_x) && task.chi_x <= 1e3, fmt::format("chi_x must be > 0 and at most 1e3 m, got {}", task.chi_x));
