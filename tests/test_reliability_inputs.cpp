@@ -1,6 +1,6 @@
 // The last classes of bad input (issue 38): temporaries left behind, an output that is an
 // input, empty strings taken as defaults, exit codes for user-caused conditions, and the small
-// inconsistencies. The inputs are also kept in tests/corpus/ (test_reliability_corpus.cpp).
+// inconsistencies. Inputs of the later classes (10, 11, 12) are kept as files in tests/regressions/.
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -135,7 +135,9 @@ TEST_CASE("an output that is an input, by file identity, is refused before any w
   const std::string zone = "zone " + p + " --grid 3 --tests-per-cell 1 --n-eval 50 --no-plot --out " + dir + "/z";
   REQUIRE(run_cli(zone).code == 0);
   const std::string before = read_text(dir + "/z/zone.csv");
-  inputs_one_line_error(zone + " --overlay " + dir + "/z", "is the same file as --overlay");
+  // (without --no-plot, which --overlay excludes: refused before any work, nothing is drawn)
+  inputs_one_line_error("zone " + p + " --grid 3 --tests-per-cell 1 --n-eval 50 --out " + dir + "/z --overlay " + dir + "/z",
+                        "is the same file as --overlay");
   CHECK(read_text(dir + "/z/zone.csv") == before);
 
   // The helper on its own: inputs may repeat (eval A --compare A), outputs may not clash.
@@ -213,7 +215,7 @@ TEST_CASE("inputs are regular files within a cap: a FIFO or a device is one line
   inputs_one_line_error("simulate --links 1 --steps 4 --force-csv /dev/zero", regular);
   inputs_one_line_error("sweep /dev/zero --dry-run", regular);
   inputs_one_line_error("train --config /dev/zero --max-steps 1280 --quiet --out " + dir + "/r", regular);
-  inputs_one_line_error("zone " + kPolicyIn + " --grid 3 --no-plot --out " + dir + "/z --overlay /dev/zero", regular);
+  inputs_one_line_error("zone " + kPolicyIn + " --grid 3 --out " + dir + "/z --overlay /dev/zero", regular);
   inputs_one_line_error("animate " + kPolicyIn + " --out " + dir + "/a.gif --compare /dev/zero", regular);
   // The cap, checked before a byte is read.
   std::ofstream(dir + "/eleven") << "01234567890";
