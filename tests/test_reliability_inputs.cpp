@@ -1,6 +1,6 @@
 // The last classes of bad input (issue 38): temporaries left behind, an output that is an
 // input, empty strings taken as defaults, exit codes for user-caused conditions, and the small
-// inconsistencies. The inputs are also kept in tests/corpus/ (test_reliability_corpus.cpp).
+// inconsistencies. Inputs of the later classes (10, 11, 12) are kept as files in tests/regressions/.
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -135,7 +135,9 @@ TEST_CASE("an output that is an input, by file identity, is refused before any w
   const std::string zone = "zone " + p + " --grid 3 --tests-per-cell 1 --n-eval 50 --no-plot --out " + dir + "/z";
   REQUIRE(run_cli(zone).code == 0);
   const std::string before = read_text(dir + "/z/zone.csv");
-  inputs_one_line_error(zone + " --overlay " + dir + "/z", "is the same file as --overlay");
+  // (without --no-plot, which --overlay excludes: refused before any work, nothing is drawn)
+  inputs_one_line_error("zone " + p + " --grid 3 --tests-per-cell 1 --n-eval 50 --out " + dir + "/z --overlay " + dir + "/z",
+                        "is the same file as --overlay");
   CHECK(read_text(dir + "/z/zone.csv") == before);
 
   // The helper on its own: inputs may repeat (eval A --compare A), outputs may not clash.
@@ -213,7 +215,7 @@ TEST_CASE("inputs are regular files within a cap: a FIFO or a device is one line
   inputs_one_line_error("simulate --links 1 --steps 4 --force-csv /dev/zero", regular);
   inputs_one_line_error("sweep /dev/zero --dry-run", regular);
   inputs_one_line_error("train --config /dev/zero --max-steps 1280 --quiet --out " + dir + "/r", regular);
-  inputs_one_line_error("zone " + kPolicyIn + " --grid 3 --no-plot --out " + dir + "/z --overlay /dev/zero", regular);
+  inputs_one_line_error("zone " + kPolicyIn + " --grid 3 --out " + dir + "/z --overlay /dev/zero", regular);
   inputs_one_line_error("animate " + kPolicyIn + " --out " + dir + "/a.gif --compare /dev/zero", regular);
   // The cap, checked before a byte is read.
   std::ofstream(dir + "/eleven") << "01234567890";
@@ -242,4 +244,41 @@ TEST_CASE("a failing drawing script or benchmark filter: one line on stderr, not
   CHECK(bench.out.empty());
   inputs_one_line_error("bench env --filter '[' --repetitions 1", "--filter '[' is not a valid regular expression");
   fs::remove_all(dir);
+}
+
+// Issue 38 class 6: under an address-space limit OpenBLAS's allocator used to retry forever at
+// 100 % CPU (and LibTorch's thread pool to wait for a thread it could not start). Now the room
+// is checked first (util/threads.cpp): one line and exit 2, or the command runs; never a spin.
+// The limits bracket this machine's threshold (about 900 MB); timeout 60 marks a spin.
+TEST_CASE("an address-space limit is one line or a run, never a spin", "[reliability][inputs][ulimit]") {
+#ifdef NLINKRL_TEST_SANITIZED
+  WARN("skipped in the sanitized build: ASan's shadow memory cannot start under ulimit -v");
+  return;
+#endif
+  const std::string dir = nlinkrl::test::fresh_dir("rel", "ulimit", true);
+  int refused = 0;
+  for (const char* limit : {"800000", "900000", "1200000"}) {
+    for (const std::string& cmd : {"eval " + kPolicyIn + " --tests 2 --n-eval 50",
+                                   "zone " + kPolicyIn + " --grid 2 --tests-per-cell 1 --n-eval 50 --no-plot --out " + dir + "/z",
+                                   "animate " + kPolicyIn + " --seconds 0.2 --fps 5 --out " + dir + "/a.gif"}) {
+      const std::string shell = std::string("ulimit -v ") + limit + "; exec timeout 60 " + NLINKRL_BINARY + " " + cmd;
+      nlinkrl::test::CliResult r{-1, ""};
+      FILE* pipe = popen(("bash -c '" + shell + "' 2>&1").c_str(), "r");
+      REQUIRE(pipe != nullptr);
+      char buf[4096];
+      for (size_t n; (n = fread(buf, 1, sizeof buf, pipe)) > 0;) r.out.append(buf, n);
+      const int status = pclose(pipe);
+      r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      INFO(shell << "\n" << r.out);
+      CHECK(r.code != 124);  // timeout: the spin
+      if (r.code == 2) {
+        CHECK(count_lines(r.out) == 1);
+        CHECK_THAT(r.out, Catch::StartsWith("nlinkrl: error: the address-space limit (ulimit -v "));
+        ++refused;
+      } else {
+        CHECK(r.code == 0);
+      }
+    }
+  }
+  CHECK(refused >= 3);  // 800000 (this issue's case) is refused for each command
 }
