@@ -411,7 +411,9 @@ TEST_CASE("policy metadata: every field's type, range and agreement with the fil
   with([](auto& m) { m["task"]["x_init"] = 1e308; }, "x_init must be >= 0 and at most 10");
   with([](auto& m) { m["task"]["chi_x"] = 1e308; }, "chi_x must be > 0 and at most 1e3");
   with([](auto& m) { m["model"]["spring"] = 1; }, "has model.spring, which this nlinkrl does not know");
-  with([](auto& m) { m["model"]["link_inertia"] = 2; }, "model.link_inertia = 2 is not a number in [0.25, 1]");
+  with([](auto& m) { m["model"]["link_inertia"] = 2; m["format_version"] = 2; },
+       "link inertia factor must be in [0.25, 1]");
+  with([](auto& m) { m["model"]["link_inertia"] = 1.0 / 3; }, "format_version 1 does not fit its model");
   // Consistent metadata for 2 links on a 1-link network: the tensors disagree.
   with([](auto& m) {
     m["links"] = 2;

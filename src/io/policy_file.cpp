@@ -150,10 +150,6 @@ void check_tensor_records(const std::string& path, const torch::jit::Module& mod
 
 namespace {
 
-// The paper's link inertia (0.5 m L^2 about the joint), the only one this build simulates; a
-// policy file may state it as model.link_inertia (optional, [0.25, 1]; newer writers add it).
-constexpr double kMetaLinkInertia = 0.5;
-
 // Every field of meta.json besides the model and task values themselves (model_from_meta):
 // types, ranges and the agreement of the parts with each other. The tensors are checked
 // against the result by load_policy's probe call.
@@ -164,7 +160,7 @@ void check_meta_fields(const nlohmann::json& meta, const std::string& path, long
   for (const char* section : {"model", "task"})
     if (!meta.contains(section) || !meta.at(section).is_object()) throw bad(fmt::format("has no \"{}\" object", section));
   // Only keys this reader simulates: an unknown one would be ignored, the system silently another.
-  std::set<std::string> model_keys{"link_inertia"}, task_keys{"n_test", "n_learn"};
+  std::set<std::string> model_keys, task_keys{"n_test", "n_learn"};
   ModelOptions o;
   visit_model_fields(o, [&](const char* key, auto&, bool, bool) { model_keys.insert(key); });
   TaskParams t;
@@ -174,21 +170,15 @@ void check_meta_fields(const nlohmann::json& meta, const std::string& path, long
       if (!keys->count(item.key()))
         throw bad(fmt::format("has {}.{}, which this nlinkrl does not know (a newer file?)", section, item.key()));
   const ModelOptions model = model_options_from_meta(meta);
-  double inertia = kMetaLinkInertia;
-  if (const auto& m = meta.at("model"); m.contains("link_inertia")) {
-    const auto& v = m.at("link_inertia");
-    if (!v.is_number() || !(v.get<double>() >= 0.25 && v.get<double>() <= 1))
-      throw bad(fmt::format("model.link_inertia = {} is not a number in [0.25, 1]", v.dump()));
-    inertia = v.get<double>();
-    if (inertia != kMetaLinkInertia)
-      throw bad(fmt::format("model.link_inertia = {}: this nlinkrl simulates only {} (the paper's)", inertia,
-                            kMetaLinkInertia));
-  }
   // The version is the lowest that can simulate the model, as policy_meta writes it.
-  const long needed = model.friction_law == "tanh" && model.integrator == "rk4" && inertia == kMetaLinkInertia ? 1 : 2;
+  const long needed = model.friction_law == "tanh" && model.integrator == "rk4" &&
+                              model.link_inertia == ModelOptions{}.link_inertia
+                          ? 1
+                          : 2;
   if (version != needed)
-    throw bad(fmt::format("format_version {} does not fit its model (friction_law '{}', integrator '{}': version {})",
-                          version, model.friction_law, model.integrator, needed));
+    throw bad(fmt::format("format_version {} does not fit its model (friction_law '{}', integrator '{}', "
+                          "link_inertia {}: version {})",
+                          version, model.friction_law, model.integrator, model.link_inertia, needed));
   const auto text_field = [&](const char* key) {
     if (!meta.contains(key) || !meta.at(key).is_string()) throw bad(fmt::format("has no text field \"{}\"", key));
     return meta.at(key).get<std::string>();
