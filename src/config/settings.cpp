@@ -153,8 +153,11 @@ std::vector<Setting> settings(TrainConfig& c) {
       .with_flag("--action", true);
   add("run", "seed", &c.seed, "seed of initial states, network initialisation and sampling", G::kRun)
       .with_flag("--seed", true);
+  // Its lower end is the rollout (TrainConfig::validate, the last rule: tools/tune.py checks a
+  // space with --max-steps -1 and reads that rule's refusal as "everything else is valid").
   add("run", "max_steps", &c.max_steps, "training budget [timesteps]", G::kRun)
-      .in(0, 1e12).with_note("0: task.n_learn").with_flag("--max-steps", true);
+      .in(0, 1e12).with_note("0: task.n_learn; else at least one rollout").with_flag("--max-steps", true);
+  out.back().lo = -std::numeric_limits<double>::infinity();
   add("run", "copies", &c.copies, "environment copies stepped together", G::kRun).in(1, 1024).with_flag("--copies");
   add("run", "train_x_init", &c.train_x_init,
       "training episodes start uniform in +-this; tests keep task.x_init", G::kRun)
