@@ -1,5 +1,6 @@
 #include "nlinkrl/config/settings.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -106,10 +107,20 @@ double parse_number(const std::string& text, const std::string& what) {
   return v;
 }
 
+
+// "a, b or c"
+std::string alternatives_of(const std::vector<std::string>& names) {
+  std::string out;
+  for (std::size_t i = 0; i < names.size(); ++i)
+    out += (i == 0 ? "" : i + 1 == names.size() ? " or " : ", ") + names[i];
+  return out;
+}
+
 }  // namespace
 
 std::string Setting::range_text() const {
   if (const auto* c = std::get_if<ChoiceRef>(&ptr)) return "one of " + c->alternatives();
+  if (!choices.empty()) return "one of " + alternatives_of(choices);
   std::string text;
   const bool finite_lo = std::isfinite(lo), finite_hi = std::isfinite(hi);
   if (finite_lo && finite_hi) {
@@ -202,7 +213,8 @@ std::vector<Setting> settings(TrainConfig& c) {
   add("ppo", "actor_hidden", &p.actor_hidden, "their width", G::kPpo).in(0, 4096).with_note("0: hidden");
   add("ppo", "critic_layers", &p.critic_layers, "hidden layers of the critic", G::kPpo).in(1, 8);
   add("ppo", "critic_hidden", &p.critic_hidden, "their width", G::kPpo).in(0, 4096).with_note("0: hidden");
-  add("ppo", "activation", &p.activation, "activation of the hidden layers: tanh (the paper's) or relu", G::kPpo);
+  add("ppo", "activation", &p.activation, "activation of the hidden layers: tanh (the paper's) or relu", G::kPpo)
+      .one_of({"tanh", "relu"});
   add("ppo", "normalize_advantage", &p.normalize_advantage, "advantages normalised per minibatch", G::kPpo);
   add("ppo", "backend", choice_ref(p.backend), "gradients: analytic (eigen, fast) or LibTorch autograd (torch)",
       G::kPpo).with_flag("--backend");
@@ -235,7 +247,7 @@ std::vector<Setting> settings(TrainConfig& c) {
   add("eval", "test_error", choice_ref(e.test_error),
       "test error over the positions (the paper's), the full state, or the cart and the last link (the authors' "
       "code)",
-      G::kEval).with_flag("--test-error");
+      G::kEval).with_flag("--test-error", true);
   add("eval", "n_eval", &e.n_eval, "steps per test (5000 = 100 s)", G::kEval).in(4, 10000000).with_flag("--n-eval");
   add("eval", "required", &e.required, "tests that must pass", G::kEval)
       .in(0, 1000000).with_note("0: all n_test");
@@ -259,8 +271,8 @@ std::vector<Setting> settings(TrainConfig& c) {
       .at_least(0).with_flag("--cl-decay-steps", true);
   add("curriculum", "schedule", &cl.schedule, "several stages, e.g. \"1,8@5000;0.5,4@9000\"", G::kCurriculum)
       .with_flag("--cl-schedule");
-  add("curriculum", "function", &cl.function, "decay function: linear, exponential, quadratic, sqrt or discrete",
-      G::kCurriculum).with_flag("--cl-function");
+  add("curriculum", "function", &cl.function, "decay function", G::kCurriculum)
+      .with_flag("--cl-function").one_of({"linear", "exponential", "quadratic", "sqrt", "discrete"});
   add("curriculum", "factor", &cl.factor, "decay factor of the exponential function", G::kCurriculum)
       .in(0, 1).open_lo().with_flag("--cl-factor");
   add("curriculum", "damping", &cl.damping, "damping ratio zeta [s]: d = zeta k", G::kCurriculum)
@@ -279,7 +291,9 @@ std::vector<Setting> settings(TrainConfig& c) {
   visit_model_fields(c.model, [&](const char* key, auto& v, bool in_config, bool) {
     if (!in_config) return;
     const Described& d = described(kModelHelp, key);
-    add("model", key, &v, d.help, G::kModel).with_flag(d.flag, std::string_view(key) == "friction");
+    Setting& s = add("model", key, &v, d.help, G::kModel).with_flag(d.flag, std::string_view(key) == "friction");
+    if (std::string_view(key) == "friction_law") s.one_of({"tanh", "linear"});
+    if (std::string_view(key) == "integrator") s.one_of({"rk4", "generalized-alpha"});
   });
   visit_task_fields(c.task, [&](const char* key, auto& v, bool in_config, bool) {
     if (!in_config) return;
@@ -305,6 +319,8 @@ void set_from_text(const Setting& s, const std::string& text, const std::string&
           else if (text == "false" || text == "off") *p = false;
           else throw UserError(fmt::format("{}: '{}' is not on, off, true or false", what, text));
         } else if constexpr (std::is_same_v<T, std::string*>) {
+          if (!s.choices.empty() && std::find(s.choices.begin(), s.choices.end(), text) == s.choices.end())
+            throw UserError(fmt::format("{} must be {}, got '{}'", what, alternatives_of(s.choices), text));
           *p = text;
         } else {
           *p = parse_integer<std::remove_pointer_t<T>>(text, what);
@@ -326,6 +342,9 @@ std::string value_text(const Setting& s) {
 }
 
 void check_range(const Setting& s) {
+  if (const auto* text = std::get_if<std::string*>(&s.ptr); text && !s.choices.empty() &&
+      std::find(s.choices.begin(), s.choices.end(), **text) == s.choices.end())
+    throw UserError(fmt::format("{} must be {}, got '{}'", s.name(), alternatives_of(s.choices), **text));
   if (!s.bounded) return;
   const double v = std::visit(
       [](auto p) -> double {

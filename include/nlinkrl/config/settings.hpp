@@ -64,6 +64,7 @@ struct Setting {
   double lo = -std::numeric_limits<double>::infinity(), hi = std::numeric_limits<double>::infinity();
   bool lo_open = false, hi_open = false;
   const char* note = "";  // a range's remark, e.g. "0: the task's x_init"
+  std::vector<std::string> choices;  // a text setting's allowed values (empty: any text)
 
   Setting& in(double l, double h) { bounded = true; lo = l; hi = h; return *this; }
   Setting& above(double l) { bounded = true; lo = l; lo_open = true; return *this; }
@@ -73,6 +74,7 @@ struct Setting {
   Setting& with_note(const char* n) { note = n; return *this; }
   Setting& with_flag(const char* f, bool shown = false) { flag = f; everyday = shown; return *this; }
   Setting& as_switch() { switch_flag = true; return *this; }
+  Setting& one_of(std::vector<std::string> names) { choices = std::move(names); return *this; }
 
   std::string name() const { return std::string(section) + "." + key; }
   std::string range_text() const;  // "in (0, 1]", "in 1..100 (0: ...)", "> 0", "one of a, b"
