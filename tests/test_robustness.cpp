@@ -1,4 +1,4 @@
-// `nlinkrl robustness`: the grid of model errors, each cell equal to what `nlinkrl eval` gives
+// `nlinkrl robustness`: the grid of model errors (and of delay and noise), each cell equal to what `nlinkrl eval` gives
 // under the same modified system and tests (the policy, and the LQR file `nlinkrl lqr` makes),
 // independent of the threads; bad input is one line and exit 2.
 #include <map>
@@ -57,25 +57,32 @@ TEST_CASE("robustness grid: the named model-error conditions", "[robustness]") {
   for (const auto& c : conditions) names.push_back(c.name);
   CHECK(names == std::vector<std::string>{"nominal", "length x0.8", "length x0.9", "length x1.1", "length x1.2",
                                           "mass x0.8", "mass x0.9", "mass x1.1", "mass x1.2", "f_rel 0.01",
-                                          "f_rel 0.02"});
+                                          "f_rel 0.02", "delay 1", "delay 2", "noise 0.001", "noise 0.01"});
   // Each changes one thing, relative to the nominal system.
   nominal.length_scale = 1.5;
   nominal.friction = 0.01;
   nominal.friction_eps = 0.05;
   for (const auto& c : model_error_conditions(nominal)) {
     INFO(c.name);
-    RobustnessSystem s{nominal};
+    RobustnessSystem s{nominal, SensorActuator{}};
     c.apply(s);
     CHECK(s.model.mass_scale == (c.family == "mass" ? c.value : 1.0));
     CHECK(s.model.length_scale == (c.family == "length" ? 1.5 * c.value : 1.5));
     CHECK(s.model.friction == (c.family == "friction" ? c.value : 0.01));
     CHECK(s.model.friction_eps == 0.05);
+    CHECK(s.sensor.delay == (c.family == "delay" ? static_cast<int>(c.value) : 0));
+    CHECK(s.sensor.noise == (c.family == "noise" ? std::vector<double>{c.value} : std::vector<double>{}));
+    CHECK(s.sensor.quantum == 0);
+    CHECK(s.sensor.lag == 0);
   }
   // The nominal f_rel is not repeated as a friction condition.
   int frictions = 0;
   for (const auto& c : model_error_conditions(nominal)) frictions += c.family == "friction";
   CHECK(frictions == 2);
   CHECK(model_error_families(nominal)[2].nominal_value == 0.01);
+  CHECK(model_error_families(nominal).size() == 5);
+  CHECK(model_error_families(nominal)[4].name == "noise");
+  CHECK(model_error_families(nominal)[4].categorical);
 }
 
 TEST_CASE("robustness: every cell is nlinkrl eval on that system, for any threads", "[robustness][cli]") {
@@ -85,13 +92,13 @@ TEST_CASE("robustness: every cell is nlinkrl eval on that system, for any thread
   const auto one = test::run_cli(fmt::format("robustness {} --out {}/t1 {} --threads 1 --no-plot", policy, dir, proto));
   INFO(one.out);
   REQUIRE(one.code == 0);
-  CHECK(one.out.find("[22/22]") != std::string::npos);  // progress, one line per pair
+  CHECK(one.out.find("[30/30]") != std::string::npos);  // progress, one line per pair
   const auto two = test::run_cli(fmt::format("robustness {} --out {}/t2 {} --threads 2 --no-plot", policy, dir, proto));
   REQUIRE(two.code == 0);
   const std::string csv = test::read_text(dir + "/t1/robustness.csv");
   CHECK(csv == test::read_text(dir + "/t2/robustness.csv"));
   const auto rows = robustness_test_rows(csv);
-  REQUIRE(rows.size() == 11);
+  REQUIRE(rows.size() == 15);
 
   // The reference is the file `nlinkrl lqr` writes for this system.
   const auto lqr = test::run_cli(fmt::format("lqr --links 2 --out {}/lqr.pt", dir));
@@ -100,7 +107,9 @@ TEST_CASE("robustness: every cell is nlinkrl eval on that system, for any thread
                                                     {"length x1.2", "--length-scale 1.2"},
                                                     {"mass x0.8", "--mass-scale 0.8"},
                                                     {"f_rel 0.01", "--friction 0.01"},
-                                                    {"f_rel 0.02", "--friction 0.02"}};
+                                                    {"f_rel 0.02", "--friction 0.02"},
+                                                    {"delay 2", "--delay 2"},
+                                                    {"noise 0.01", "--obs-noise 0.01"}};
   int differ = 0;  // conditions where the two controllers differ: the check sees something
   for (const auto& [name, f] : flags) {
     INFO(name);
@@ -124,7 +133,8 @@ TEST_CASE("robustness: every cell is nlinkrl eval on that system, for any thread
   const std::string png = test::read_text(dir + "/a/robustness.png");
   CHECK(png.substr(0, 8) == "\x89PNG\r\n\x1a\n");
   const auto j = nlohmann::json::parse(test::read_text(dir + "/a/robustness.json"));
-  CHECK(j["conditions"].size() == 11);
+  CHECK(j["conditions"].size() == 15);
+  CHECK(j["conditions"][14]["sensor_actuator"]["obs_noise"] == nlohmann::json::array({0.01}));
   CHECK(j["subjects"][1]["file"] == dir + "/lqr.pt");
   CHECK(j["protocol"]["tests"] == 8);
 }

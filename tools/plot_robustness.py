@@ -3,9 +3,10 @@
 
 Usage: /usr/bin/python3 tools/plot_robustness.py DIR/robustness.json [--out DIR/robustness.png] [--title TEXT]
 
-One panel per family of conditions (link length, link mass, joint friction, and any family a
-later report adds): the share of tests passed against the family's value, the policy and the
-reference side by side, the nominal system marked on every panel. Uses Debian's matplotlib
+One panel per family of conditions (link length, link mass, joint friction, actuation delay,
+observation noise, and any family a later report adds): the share of tests passed against the
+family's value, the policy and the reference side by side, the nominal system marked on every
+panel. A family marked "categorical" (noise sigma 0, 1e-3, 1e-2) has its values evenly spaced. Uses Debian's matplotlib
 (run with /usr/bin/python3). The PNG is written atomically.
 """
 import argparse
@@ -43,11 +44,19 @@ def main():
         print(f"plot_robustness.py: error: {a.json} is not a robustness.json ({e})", file=sys.stderr)
         sys.exit(2)
     fams = [f for f in families if any(r["family"] == f["name"] for r in rows)]
-    fig, axes = plt.subplots(1, len(fams), figsize=(4.2 * len(fams), 3.8), sharey=True, squeeze=False)
+    ncols = min(3, len(fams))  # at most three panels a row
+    nrows = (len(fams) + ncols - 1) // ncols
+    fig, grid = plt.subplots(nrows, ncols, figsize=(4.2 * ncols, 3.4 * nrows + 0.6), sharey=True, squeeze=False)
+    panels = [ax for row in grid for ax in row]
+    for ax in panels[len(fams):]:
+        ax.set_visible(False)
+    axes = [panels]
     for ax, fam in zip(axes[0], fams):
         pts = [(r["value"], r) for r in rows if r["family"] == fam["name"]] + [(fam["nominal_value"], nominal)]
         pts.sort(key=lambda p: p[0])
-        xs = [p[0] for p in pts]
+        values = [p[0] for p in pts]
+        categorical = bool(fam.get("categorical", False))
+        xs = list(range(len(values))) if categorical else values
         n = len(subjects)
         width = 0.8 * (min(b - a for a, b in zip(xs, xs[1:])) if len(xs) > 1 else 1.0) / n
         for k, s in enumerate(subjects):
@@ -59,18 +68,20 @@ def main():
             for b, y in zip(bars, ys):  # the value on every bar, so that a 0 shows too
                 ax.text(b.get_x() + b.get_width() / 2, y + 0.01, f"{y:.2f}".rstrip("0").rstrip("."),
                         ha="center", va="bottom", fontsize=6)
-        ax.axvline(fam["nominal_value"], color="k", lw=0.8, ls=":")
+        ax.axvline(xs[values.index(fam["nominal_value"])] if categorical else fam["nominal_value"],
+                   color="k", lw=0.8, ls=":")
         ax.set_xticks(xs)
-        ax.set_xticklabels([f"{x:g}" for x in xs])
+        ax.set_xticklabels([f"{v:g}" for v in values])
         ax.set_xlabel(fam["label"])
         ax.set_ylim(0, 1.1)
         ax.grid(axis="y", alpha=0.3)
-    axes[0][0].set_ylabel("share of tests passed")
+    for row in grid:
+        row[0].set_ylabel("share of tests passed")
     p = rep["protocol"]
     fig.suptitle(a.title or f"{rep.get('title', rep['system'])}\n{p['tests']} tests of {p['n_eval']} steps per bar, "
                  f"x_init {p['x_init']:g}, chi_test {p['max_test_error']:g}, seed {p['seed']}", fontsize=9)
     fig.legend(loc="lower center", ncol=len(subjects), fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    fig.tight_layout(rect=(0, 0.07 / nrows, 1, 1))
     out = a.out or os.path.join(os.path.dirname(a.json), "robustness.png")
     tmp = "%s.tmp.%d.png" % (out, os.getpid())
     try:

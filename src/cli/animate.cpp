@@ -36,6 +36,7 @@ struct AnimateFlags {
   double seconds = 10, fps = 25, force = 0;
   std::uint64_t seed = 12345;
   ModelOptions model;
+  SensorFlags sensor;
 };
 
 // Caps: a frame is drawn by matplotlib in ~20-50 ms, so 30 000 frames is already ~20 min.
@@ -64,9 +65,11 @@ std::string trajectory_csv(const PendulumModel& model, const Run& run) {
 }
 
 // Integrates `steps` steps from s0 under the controller (or the given forces) and judges the
-// run as one test of paper 2.3 with n_eval = steps.
+// run as one test of paper 2.3 with n_eval = steps. With protocol.sensor set, the controller
+// sees the observed state (test 1's noise of `eval --seed noise_seed`) and the forces pass
+// through the delay and the actuator; the recorded force is the applied one.
 Run simulate_run(const PendulumModel& model, const Eigen::RowVectorXd& s0, int steps, Controller* controller,
-                 const std::vector<double>& given, const EvalProtocol& protocol) {
+                 const std::vector<double>& given, const EvalProtocol& protocol, std::uint64_t noise_seed) {
   Run r;
   const int d = model.state_dim();
   PendulumBatch batch(model, 1);
@@ -74,11 +77,15 @@ Run simulate_run(const PendulumModel& model, const Eigen::RowVectorXd& s0, int s
   r.states.resize(steps + 1, d);
   r.forces.resize(steps + 1);
   const TestJudge judge(protocol, d);
+  const bool sensed = protocol.sensor.active();
+  SensorActuatorBatch sensor(protocol.sensor, d, 1, model.dt());
+  sensor.start(0, noise_seed, 0);
   Eigen::VectorXd f(1);
   for (int k = 0; k <= steps; ++k) {
     r.states.row(k) = batch.states().row(0);
-    if (controller) controller->forces(batch.states(), f);
+    if (controller) controller->forces(sensed ? sensor.observe(batch.states()) : batch.states(), f);
     else f[0] = given[std::min<size_t>(k, given.size() - 1)];
+    if (sensed) f[0] = sensor.actuate(f)[0];
     r.forces[k] = f[0];
     if (k == steps) break;
     batch.integrate(f.data());
@@ -115,6 +122,10 @@ long check_flags(const AnimateFlags& f, const CLI::App& app) {
   if (!f.policy.empty() && app.count("--links"))
     throw UserError("--links applies only without a policy (the policy's system is used)");
   if (!std::isfinite(f.force)) throw UserError(fmt::format("--force must be finite, got {:g}", f.force));
+  // Without a policy nothing observes the state; the actuator still carries the given forces.
+  if (f.policy.empty())
+    for (const char* name : {"--obs-noise", "--obs-quantum"})
+      if (app.count(name)) throw UserError(fmt::format("{} applies only with a policy (nothing observes the state)", name));
 
   return frames;
 }
@@ -203,15 +214,15 @@ std::vector<Run> simulate_runs(const AnimateFlags& f, const PendulumModel& model
   std::vector<Run> runs;
   if (loaded) {
     PolicyController pc = make_policy_controller(*loaded, ForwardPath::kFast);
-    runs.push_back(simulate_run(model, s0, steps, pc.controller.get(), given, protocol));
+    runs.push_back(simulate_run(model, s0, steps, pc.controller.get(), given, protocol, f.seed));
     runs.back().label = fmt::format("{} ({})", fs::path(f.policy).filename().string(), loaded->meta.value("kind", "?"));
   } else {
-    runs.push_back(simulate_run(model, s0, steps, nullptr, given, protocol));
+    runs.push_back(simulate_run(model, s0, steps, nullptr, given, protocol, f.seed));
     runs.back().label = f.force_csv.empty() ? fmt::format("force {:g} N", f.force) : "forces from " + fs::path(f.force_csv).filename().string();
   }
   if (other) {
     PolicyController pc = make_policy_controller(*other, ForwardPath::kFast);
-    runs.push_back(simulate_run(model, s0, steps, pc.controller.get(), given, protocol));
+    runs.push_back(simulate_run(model, s0, steps, pc.controller.get(), given, protocol, f.seed));
     runs.back().label = fmt::format("{} ({})", fs::path(f.compare).filename().string(), other->meta.value("kind", "?"));
   }
   return runs;
@@ -260,6 +271,7 @@ int run_animate(const AnimateFlags& f, const CLI::App& app) {
 
   EvalProtocol protocol = EvalProtocol::of(model);
   protocol.n_eval = steps;
+  protocol.sensor = sensor_from_flags(f.sensor, model.state_dim());
   protocol.test_error = loaded ? policy_test_error(loaded->meta, f.test_error, app)
                                : (app.count("--test-error") ? parse_test_error(f.test_error, "--test-error")
                                                             : TestError::kPositions);
@@ -331,6 +343,7 @@ void add_animate(CLI::App& root, Runner& run) {
   app->add_option("--title", f->title, "title above the picture (default: the system)");
   app->add_option("--script", f->script, "drawing script (default tools/animate.py)");
   add_model_options(*app, f->model, true);
+  add_sensor_options(*app, f->sensor);
   app->callback([f, app, &run] { run = [f, app] { return run_animate(*f, *app); }; });
 }
 

@@ -10,6 +10,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "nlinkrl/env/pendulum_model.hpp"
+#include "nlinkrl/eval/sensor_actuator.hpp"
 #include "nlinkrl/eval/test_error.hpp"
 
 namespace nlinkrl::cli {
@@ -49,6 +50,18 @@ PolicySystem policy_system(const nlohmann::json& meta, const ModelOptions& flags
 // UserError for a model flag the resolved model would not read (--friction-law or
 // --friction-eps without friction, --rho-inf without generalized-alpha).
 void reject_ignored_model_flags(const ModelOptions& resolved, const CLI::App& app);
+
+// --obs-noise, --obs-quantum, --delay, --actuator-lag (eval, zone, animate).
+struct SensorFlags {
+  std::string noise;  // one sigma, or 2N+2 comma-separated
+  double quantum = 0;
+  int delay = 0;
+  double lag = 0;
+};
+void add_sensor_options(CLI::App& app, SensorFlags& flags);
+// The sensors and actuator the flags set (off when none is given); one-line UserError for a
+// bad value (sigma < 0, a list of the wrong length, delay outside 0..3, tau < 0, non-finite).
+SensorActuator sensor_from_flags(const SensorFlags& flags, int state_dim);
 
 // --test-error positions|state|cart-and-last (a bad value is a one-line error at parse time); `default_text`
 // ends the help line, e.g. "(default: the policy's)".

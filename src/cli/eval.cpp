@@ -28,29 +28,36 @@ struct EvalFlags {
   std::uint64_t seed = 12345;
   double max_test_error = 0, x_init = 0;
   ModelOptions model;
+  SensorFlags sensor;
   bool json = false, torchscript = false;
 };
 
 // One test's trajectory: time, state and force per step, from its initial state to n_eval
 // steps or the step it blew up (judged by TestJudge, as the evaluation does), so a failure
 // can be looked at.
+// With sensors or an actuator (--obs-noise ...), `force` is the force applied to the cart and
+// `command` the controller's output; test `test`'s noise is the evaluation's.
 std::string trace_csv(const PendulumModel& model, Controller& controller, const Eigen::RowVectorXd& start,
-                      const EvalProtocol& p) {
+                      const EvalProtocol& p, std::uint64_t seed, int test) {
   PendulumBatch one(model, 1);
   one.states().row(0) = start;
   const TestJudge judge(p, model.state_dim());
   TestRecord record;
+  const bool sensed = p.sensor.active();
+  SensorActuatorBatch sensor(p.sensor, model.state_dim(), 1, model.dt());
+  sensor.start(0, seed, static_cast<std::uint64_t>(test));
   std::string csv = "t";
   for (const auto& n : model.state_names()) csv += "," + n;
-  csv += ",force\n";
+  csv += sensed ? ",force,command\n" : ",force\n";
   Eigen::VectorXd f(1);
   for (int step = 0;; ++step) {
-    controller.forces(one.states(), f);
+    controller.forces(sensed ? sensor.observe(one.states()) : one.states(), f);
+    const double applied = sensed ? sensor.actuate(f)[0] : f[0];
     csv += fmt::format("{:.2f}", step * model.dt());
     for (int c = 0; c < one.states().cols(); ++c) csv += fmt::format(",{:.9g}", one.states()(0, c));
-    csv += fmt::format(",{:.9g}\n", f[0]);
+    csv += sensed ? fmt::format(",{:.9g},{:.9g}\n", applied, f[0]) : fmt::format(",{:.9g}\n", f[0]);
     if (step == p.n_eval || record.blew_up) break;
-    one.integrate(f.data());
+    one.integrate(&applied);
     judge.judge(one.states(), 0, record);
   }
   return csv;
@@ -73,6 +80,7 @@ int run_eval(const EvalFlags& f, const CLI::App& app) {
   if (f.dump_count < 1 || f.dump_count > 1000000)
     throw UserError(fmt::format("--dump-count must be in 1..1000000, got {}", f.dump_count));
   const PendulumModel model(mo, task);
+  const SensorActuator sensor = sensor_from_flags(f.sensor, model.state_dim());
   PolicyController pc =
       make_policy_controller(loaded, f.torchscript ? ForwardPath::kTorchScript : ForwardPath::kFast);
   Controller& controller = *pc.controller;
@@ -98,15 +106,16 @@ int run_eval(const EvalFlags& f, const CLI::App& app) {
   p.n_test = n_test;
   p.n_eval = f.n_eval;
   p.required = f.required;
+  p.sensor = sensor;
   if (p.required > p.n_test) throw UserError(fmt::format("--required ({}) exceeds --tests ({})", p.required, p.n_test));
   p.test_error = policy_test_error(loaded.meta, f.test_error, app);  // after the input checks: bad input stays one line
   const Eigen::MatrixXd starts = test_initial_states(model, p, f.seed);
   if (!f.trace.empty()) {
     if (f.trace_test < 1 || f.trace_test > p.n_test)
       throw UserError(fmt::format("--trace-test must be in 1..{} (the number of tests), got {}", p.n_test, f.trace_test));
-    write_file_atomic(f.trace, trace_csv(model, controller, starts.row(f.trace_test - 1), p));
+    write_file_atomic(f.trace, trace_csv(model, controller, starts.row(f.trace_test - 1), p, f.seed, f.trace_test - 1));
   }
-  const EvalResult r = evaluate_from(model, controller, p, starts);
+  const EvalResult r = evaluate_from(model, controller, p, starts, f.seed);
   if (f.json) {
     nlohmann::json errors = nlohmann::json::array();
     for (double e : r.errors) errors.push_back(std::isfinite(e) ? nlohmann::json(e) : nlohmann::json(nullptr));
@@ -114,12 +123,13 @@ int run_eval(const EvalFlags& f, const CLI::App& app) {
                         {"passed", r.passed}, {"required", p.required_passes()}, {"pass", r.pass},
                         {"forward", pc.description}, {"max_test_error", task.max_test_error},
                         {"test_error", test_error_name(p.test_error)}, {"n_eval", p.n_eval}, {"seed", f.seed},
-                        {"errors", errors}};
+                        {"sensor_actuator", p.sensor.to_json()}, {"errors", errors}};
     fmt::print("{}\n", j.dump());
   } else {
     fmt::print("{}: {} ({} tests of {} steps, chi_test = {:g}, test_error = {}, seed {})\n", f.policy,
                model.describe(), r.tests, p.n_eval, task.max_test_error, test_error_name(p.test_error), f.seed);
     fmt::print("  {}\n", pc.description);
+    if (p.sensor.active()) fmt::print("  sensors and actuator: {}\n", p.sensor.describe(model.dt()));
     for (int k = 0; k < r.tests; ++k) {
       const bool ok = std::isfinite(r.errors[k]) && r.errors[k] < task.max_test_error;
       fmt::print("  test {:>3}: e = {:<12} {}\n", k + 1,
@@ -144,6 +154,7 @@ void add_eval(CLI::App& root, Runner& run) {
   app->add_option("--x-init", f->x_init, "initial states uniform in +-x_init (default from the policy)");
   add_test_error_option(*app, f->test_error, "(default: the policy's)");
   add_model_options(*app, f->model, false);
+  add_sensor_options(*app, f->sensor);
   app->add_flag("--json", f->json, "one JSON object instead of the table");
   app->add_flag("--torchscript", f->torchscript,
                 "run the TorchScript module even for nlinkrl policy files (slower; for checks)");

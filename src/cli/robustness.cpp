@@ -1,4 +1,5 @@
-// nlinkrl robustness: the share of the 2.3 tests a policy passes over a grid of model errors
+// nlinkrl robustness: the share of the 2.3 tests a policy passes over a grid of model errors,
+// actuation delays and observation noise
 // (eval/robustness), beside the LQR reference for the same system or another policy file;
 // robustness.csv + robustness.json + robustness.png (tools/plot_robustness.py).
 #include <cstdio>
@@ -148,7 +149,9 @@ int run_robustness_cmd(const RobustnessFlags& f, const CLI::App& app) {
 void add_robustness(CLI::App& root, Runner& run) {
   auto f = std::make_shared<RobustnessFlags>();
   auto* app = root.add_subcommand(
-      "robustness", "share of the 2.3 tests passed under model errors (length, mass, friction), beside LQR");
+      "robustness",
+      "share of the 2.3 tests passed under model errors (length, mass, friction), actuation delay and "
+      "observation noise, beside LQR");
   app->add_option("policy", f->policy, "policy file (policy.pt)")->required();
   app->add_option("--against", f->against,
                   "other policy file for the same number of links to compare with (default: the LQR reference "

@@ -35,6 +35,7 @@ struct ZoneFlags {
   std::uint64_t seed = 1;
   double x_init = 0;
   ModelOptions model;
+  SensorFlags sensor;
   bool no_plot = false, torchscript = false;
 };
 
@@ -174,6 +175,7 @@ ZoneSpec zone_spec(const ZoneFlags& f, const PendulumModel& model, const std::pa
   spec.seed = f.seed;
   spec.protocol = EvalProtocol::of(model);
   spec.protocol.n_eval = f.n_eval;
+  spec.protocol.sensor = sensor_from_flags(f.sensor, model.state_dim());
   spec.batch = f.batch;
   validate_zone(model, spec);
   return spec;
@@ -259,6 +261,8 @@ int run_zone_cmd(const ZoneFlags& f, const CLI::App& app) {
                f.policy, model.describe(), nx, ny, spec.tests_per_cell, test_error_name(criterion),
                controllers.raw.size());
     fmt::print("  {}\n", controllers.forward_path);
+    if (spec.protocol.sensor.active())
+      fmt::print("  sensors and actuator: {}\n", spec.protocol.sensor.describe(model.dt()));
     std::fflush(stdout);
     const ZoneResult r = run_zone(model, spec, controllers.raw);
     write_file_atomic((dir / "zone.csv").string(), zone_csv(spec, r));
@@ -308,6 +312,7 @@ void add_zone(CLI::App& root, Runner& run) {
   app->add_flag("--torchscript", f->torchscript,
                 "run the TorchScript module even for nlinkrl policy files (slower; for checks)");
   add_model_options(*app, f->model, false);
+  add_sensor_options(*app, f->sensor);
   app->callback([f, app, &run] { run = [f, app] { return run_zone_cmd(*f, *app); }; });
 }
 

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include <fmt/format.h>
 
@@ -33,15 +34,17 @@ Eigen::MatrixXd test_initial_states(const PendulumModel& model, const EvalProtoc
 
 EvalResult evaluate(const PendulumModel& model, Controller& controller, const EvalProtocol& protocol,
                     std::uint64_t seed) {
-  return evaluate_from(model, controller, protocol, test_initial_states(model, protocol, seed));
+  return evaluate_from(model, controller, protocol, test_initial_states(model, protocol, seed), seed);
 }
 
 EvalResult evaluate_from(const PendulumModel& model, Controller& controller,
-                         const EvalProtocol& protocol, const Eigen::MatrixXd& initial_states) {
+                         const EvalProtocol& protocol, const Eigen::MatrixXd& initial_states,
+                         std::uint64_t noise_seed) {
   const int n = static_cast<int>(initial_states.rows());
   if (n < 1 || initial_states.cols() != model.state_dim())
     throw UserError(fmt::format("evaluation needs states with {} columns", model.state_dim()));
   const TestJudge judge(protocol, model.state_dim());
+  protocol.sensor.validate(model.state_dim());
   const int required = protocol.required > 0 ? protocol.required : n;
 
   PendulumBatch batch(model, n);
@@ -50,10 +53,22 @@ EvalResult evaluate_from(const PendulumModel& model, Controller& controller,
   r.tests = n;
   std::vector<TestRecord> tests(n);
   Eigen::VectorXd f(n);
+  // Sensors and actuator only when set: off, the loop is the paper's, bit for bit.
+  const bool sensed = protocol.sensor.active();
+  std::unique_ptr<SensorActuatorBatch> sensor;
+  if (sensed) {
+    sensor = std::make_unique<SensorActuatorBatch>(protocol.sensor, model.state_dim(), n, model.dt());
+    for (int k = 0; k < n; ++k) sensor->start(k, noise_seed, static_cast<std::uint64_t>(k));
+  }
 
   for (int step = 1; step <= protocol.n_eval; ++step) {
-    controller.forces(batch.states(), f);
-    batch.integrate(f.data());
+    if (sensed) {
+      controller.forces(sensor->observe(batch.states()), f);
+      batch.integrate(sensor->actuate(f).data());
+    } else {
+      controller.forces(batch.states(), f);
+      batch.integrate(f.data());
+    }
     r.steps = step;
     auto& s = batch.states();
     for (int k = 0; k < n; ++k) {

@@ -16,6 +16,8 @@ namespace nlinkrl {
 namespace {
 constexpr double kScaleFactors[] = {0.8, 0.9, 1.1, 1.2};
 constexpr double kFrictions[] = {0.0, 0.01, 0.02};
+constexpr int kDelays[] = {1, 2};
+constexpr double kNoiseSigmas[] = {1e-3, 1e-2};
 }  // namespace
 
 std::vector<RobustnessCondition> model_error_conditions(const ModelOptions& nominal) {
@@ -29,6 +31,12 @@ std::vector<RobustnessCondition> model_error_conditions(const ModelOptions& nomi
     if (f == nominal.friction) continue;  // that is the nominal system
     c.push_back({fmt::format("f_rel {:g}", f), "friction", f, [f](RobustnessSystem& s) { s.model.friction = f; }});
   }
+  for (const int d : kDelays)
+    c.push_back({fmt::format("delay {}", d), "delay", static_cast<double>(d),
+                 [d](RobustnessSystem& s) { s.sensor.delay = d; }});
+  for (const double sigma : kNoiseSigmas)
+    c.push_back({fmt::format("noise {:g}", sigma), "noise", sigma,
+                 [sigma](RobustnessSystem& s) { s.sensor.noise = {sigma}; }});
   return c;
 }
 
@@ -37,7 +45,9 @@ std::vector<RobustnessFamily> model_error_families(const ModelOptions& nominal) 
           {"mass", "link mass (factor on the nominal)", 1.0},
           {"friction", fmt::format("joint friction f_rel ({} law, eps = {:g} rad/s)", nominal.friction_law,
                                    nominal.friction_eps),
-           nominal.friction}};
+           nominal.friction},
+          {"delay", "actuation delay (control periods)", 0.0},
+          {"noise", "observation noise sigma (every component)", 0.0, true}};
 }
 
 RobustnessResult run_robustness(const PendulumModel& nominal, const EvalProtocol& p, std::uint64_t seed,
@@ -52,12 +62,16 @@ RobustnessResult run_robustness(const PendulumModel& nominal, const EvalProtocol
   // Every condition's model first: a bad one fails before any work.
   std::set<std::string> names;
   std::vector<PendulumModel> models;
+  std::vector<EvalProtocol> protocols;
   for (const auto& c : conditions) {
     if (!names.insert(c.name).second) throw UserError(fmt::format("robustness condition '{}' is given twice", c.name));
-    RobustnessSystem sys{nominal.options()};
+    RobustnessSystem sys{nominal.options(), p.sensor};
     c.apply(sys);
     try {
       models.emplace_back(sys.model, nominal.task());
+      protocols.push_back(p);
+      protocols.back().sensor = sys.sensor;
+      protocols.back().sensor.validate(nominal.state_dim());
     } catch (const UserError& e) {
       throw UserError(fmt::format("robustness condition '{}': {}", c.name, e.what()));
     }
@@ -76,7 +90,7 @@ RobustnessResult run_robustness(const PendulumModel& nominal, const EvalProtocol
       for (size_t job; (job = next++) < pairs;) {
         const size_t ci = job / subjects.size(), si = job % subjects.size();
         const auto j0 = std::chrono::steady_clock::now();
-        const EvalResult e = evaluate_from(models[ci], *subjects[si].per_thread[t], p, starts);
+        const EvalResult e = evaluate_from(models[ci], *subjects[si].per_thread[t], protocols[ci], starts, seed);
         RobustnessCell& cell = r.cells[ci][si];
         cell.tests = e.tests;
         cell.passed = e.passed;
@@ -135,11 +149,15 @@ nlohmann::json robustness_json(const PendulumModel& nominal, const EvalProtocol&
   for (const auto& s : subjects) j["subjects"].push_back({{"label", s.label}, {"file", s.file}});
   j["families"] = nlohmann::json::array();
   for (const auto& f : families)
-    j["families"].push_back({{"name", f.name}, {"label", f.label}, {"nominal_value", f.nominal_value}});
+    j["families"].push_back(
+        {{"name", f.name}, {"label", f.label}, {"nominal_value", f.nominal_value}, {"categorical", f.categorical}});
   j["conditions"] = nlohmann::json::array();
   for (size_t c = 0; c < conditions.size(); ++c) {
     nlohmann::json row = {{"name", conditions[c].name}, {"family", conditions[c].family},
                           {"value", conditions[c].value}};
+    RobustnessSystem sys{nominal.options(), p.sensor};
+    conditions[c].apply(sys);
+    row["sensor_actuator"] = sys.sensor.to_json();
     for (size_t s = 0; s < subjects.size(); ++s) {
       const RobustnessCell& cell = r.cells[c][s];
       row[subjects[s].label] = {{"passed", cell.passed}, {"tests", cell.tests}, {"share", cell.share()}};

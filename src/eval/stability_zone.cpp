@@ -64,6 +64,7 @@ void validate_zone(const PendulumModel& model, const ZoneSpec& spec) {
     throw UserError(fmt::format("tests per cell must be >= 1, got {}", spec.tests_per_cell));
   TestJudge(spec.protocol, model.state_dim());  // throws unless n_eval >= 4
   if (spec.batch < 1) throw UserError(fmt::format("batch must be >= 1, got {}", spec.batch));
+  spec.protocol.sensor.validate(model.state_dim());
 }
 
 Eigen::MatrixXd zone_cell_states(const PendulumModel& model, const ZoneSpec& spec, int ix, int iy) {
@@ -83,6 +84,11 @@ Eigen::MatrixXd zone_cell_states(const PendulumModel& model, const ZoneSpec& spe
                 : c == ay.index ? uniform(rng, ay.lo + iy * wy, ay.lo + (iy + 1) * wy)
                                 : uniform(rng, -x0, x0);
   return s;
+}
+
+std::uint64_t zone_cell_noise_seed(const ZoneSpec& spec, int ix, int iy) {
+  return splitmix64(spec.seed ^ splitmix64(0x5e4503c0ULL ^ splitmix64(static_cast<std::uint64_t>(ix)) ^
+                                           static_cast<std::uint64_t>(iy)));
 }
 
 namespace {
@@ -108,6 +114,10 @@ void worker(Shared& sh, Controller& controller, int capacity, WorkerOut& out) {
   const int nx = spec.axis[0].cells;
   out.passed.assign(sh.cells, 0);
 
+  // Sensors and actuator only when set (off: the loop is as before, bit for bit); row k's
+  // follows the test in slot k, and is compacted with the batch.
+  std::unique_ptr<SensorActuatorBatch> sensor;
+
   // Pending tests of the cell taken last.
   Eigen::MatrixXd pending;
   int pending_cell = -1, pending_next = 0;
@@ -120,6 +130,7 @@ void worker(Shared& sh, Controller& controller, int capacity, WorkerOut& out) {
       pending_next = 0;
     }
     for (int i = 0; i < d; ++i) row_out[k + static_cast<size_t>(i) * rows] = pending(pending_next, i);
+    if (sensor) sensor->start(k, zone_cell_noise_seed(spec, pending_cell % nx, pending_cell / nx), pending_next);
     ++pending_next;
     cell = pending_cell;
     return true;
@@ -127,6 +138,8 @@ void worker(Shared& sh, Controller& controller, int capacity, WorkerOut& out) {
 
   auto batch = std::make_unique<PendulumBatch>(model, capacity);
   int rows = capacity;
+  if (spec.protocol.sensor.active())
+    sensor = std::make_unique<SensorActuatorBatch>(spec.protocol.sensor, d, capacity, model.dt());
   std::vector<int> cell(rows, -1);
   std::vector<TestRecord> tests(rows);
   int active = 0;
@@ -142,8 +155,13 @@ void worker(Shared& sh, Controller& controller, int capacity, WorkerOut& out) {
   Eigen::VectorXd f(rows);
 
   while (active > 0) {
-    controller.forces(batch->states(), f);
-    batch->integrate(f.data());
+    if (sensor) {
+      controller.forces(sensor->observe(batch->states()), f);
+      batch->integrate(sensor->actuate(f).data());
+    } else {
+      controller.forces(batch->states(), f);
+      batch->integrate(f.data());
+    }
     double* s = batch->states().data();
     for (int k = 0; k < rows; ++k) {
       if (cell[k] < 0) continue;
@@ -164,14 +182,17 @@ void worker(Shared& sh, Controller& controller, int capacity, WorkerOut& out) {
       auto smaller = std::make_unique<PendulumBatch>(model, active);
       std::vector<int> c2(active);
       std::vector<TestRecord> t2(active);
+      std::vector<int> kept;
       int j = 0;
       for (int k = 0; k < rows; ++k) {
         if (cell[k] < 0) continue;
         smaller->states().row(j) = batch->states().row(k);
         c2[j] = cell[k];
         t2[j] = tests[k];
+        kept.push_back(k);
         ++j;
       }
+      if (sensor) sensor->keep_rows(kept);
       batch = std::move(smaller);
       rows = active;
       cell.swap(c2);

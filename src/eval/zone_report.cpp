@@ -30,6 +30,7 @@ nlohmann::json zone_json(const PendulumModel& model, const ZoneSpec& spec, const
       {"max_test_error", spec.protocol.max_test_error},
       {"test_error", test_error_name(spec.protocol.test_error)},
       {"n_eval", spec.protocol.n_eval},
+      {"sensor_actuator", spec.protocol.sensor.to_json()},
       {"threshold", kZoneThreshold},
       {"cells_at_least_0_9", zone_cells(r)},
       {"area_at_least_0_9", zone_area(spec, r)},

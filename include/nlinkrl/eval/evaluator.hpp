@@ -11,6 +11,7 @@
 #include "nlinkrl/env/pendulum_model.hpp"
 #include "nlinkrl/env/spring_dampers.hpp"
 #include "nlinkrl/eval/controller.hpp"
+#include "nlinkrl/eval/sensor_actuator.hpp"
 #include "nlinkrl/eval/test_error.hpp"
 
 namespace nlinkrl {
@@ -24,6 +25,9 @@ struct EvalProtocol {
   double blowup = 100.0;        // ||[q, qdot]||_inf above this (or non-finite) fails at once
   TestError test_error = TestError::kPositions;  // what e is taken over (the paper: q)
   bool stop_early = false;      // stop as soon as the evaluation can no longer pass
+  // Observation noise and quantisation, actuation delay and lag (eval/sensor_actuator.hpp);
+  // off by default: the paper's protocol.
+  SensorActuator sensor;
 
   // The paper's protocol for this system: its task's x_init and chi_test, n_test for its N.
   static EvalProtocol of(const PendulumModel& model);
@@ -51,8 +55,11 @@ EvalResult evaluate(const PendulumModel& model, Controller& controller, const Ev
 // Those initial states, one row per test.
 Eigen::MatrixXd test_initial_states(const PendulumModel& model, const EvalProtocol& protocol, std::uint64_t seed);
 
-// The same protocol from given initial states (one row per test), e.g. a zone cell's.
+// The same protocol from given initial states (one row per test), e.g. a zone cell's. With
+// observation noise, test k's noise is random_stream(noise_seed, sensor_noise_stream(k))
+// (evaluate() passes its seed); without, noise_seed is not used.
 EvalResult evaluate_from(const PendulumModel& model, Controller& controller,
-                         const EvalProtocol& protocol, const Eigen::MatrixXd& initial_states);
+                         const EvalProtocol& protocol, const Eigen::MatrixXd& initial_states,
+                         std::uint64_t noise_seed = 0);
 
 }  // namespace nlinkrl

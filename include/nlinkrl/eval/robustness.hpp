@@ -18,28 +18,33 @@
 
 namespace nlinkrl {
 
-// What a condition may change. Today the model; sensor noise and actuation delay are to join
-// here (with the evaluator's support for them), as further fields a condition sets.
+// What a condition may change: the model, and the sensors and actuator between it and the
+// controller (eval/sensor_actuator.hpp; nominal: off).
 struct RobustnessSystem {
   ModelOptions model;
+  SensorActuator sensor;
 };
 
 struct RobustnessCondition {
   std::string name;    // unique, e.g. "length x1.2", "f_rel 0.02"
-  std::string family;  // "nominal", "length", "mass", "friction" (the figure's panels)
-  double value = 0;    // the family's quantity: a factor on the nominal, or f_rel
+  std::string family;  // "nominal", "length", "mass", "friction", "delay", "noise" (the figure's panels)
+  double value = 0;    // the family's quantity: a factor on the nominal, f_rel, periods or sigma
   std::function<void(RobustnessSystem&)> apply;  // nominal -> this condition
 };
 
-// One panel of the figure: a family's axis label and where the nominal system sits on it.
+// One panel of the figure: a family's axis label and where the nominal system sits on it;
+// `categorical`: its values are drawn evenly spaced (0, 1e-3, 1e-2), not on a linear axis.
 struct RobustnessFamily {
   std::string name, label;
   double nominal_value = 0;
+  bool categorical = false;
 };
 
 // The model-error grid: the nominal system; link length and link mass x{0.8, 0.9, 1.1, 1.2} of
 // the nominal one, one at a time; joint friction f_rel 0, 0.01, 0.02 at the nominal law and
-// epsilon (the nominal f_rel itself is the nominal condition).
+// epsilon (the nominal f_rel itself is the nominal condition); an actuation delay of 1 and 2
+// control periods; observation noise sigma 1e-3 and 1e-2 on every state component (each on
+// the nominal model, with everything else off).
 std::vector<RobustnessCondition> model_error_conditions(const ModelOptions& nominal);
 std::vector<RobustnessFamily> model_error_families(const ModelOptions& nominal);
 
@@ -61,7 +66,8 @@ struct RobustnessResult {
   double wall_seconds = 0;
 };
 
-// Runs every (condition, subject) pair as one evaluation of protocol `p` from
+// Runs every (condition, subject) pair as one evaluation of protocol `p` (with the condition's
+// sensor and actuator; noise from `seed`, the same for every subject) from
 // test_initial_states(nominal, p, seed), on min(threads, pairs) threads (the subjects'
 // per_thread sizes, which must be equal). `done(condition, subject, cell)` is called after each
 // pair, one call at a time, in completion order. The result does not depend on the threads.

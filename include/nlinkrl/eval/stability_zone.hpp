@@ -36,7 +36,7 @@ struct ZoneSpec {
   ZoneAxis axis[2];
   int tests_per_cell = 100;
   std::uint64_t seed = 1;
-  EvalProtocol protocol;  // n_eval, x_init, chi_test, blowup, test_error (n_test / required unused)
+  EvalProtocol protocol;  // n_eval, x_init, chi_test, blowup, test_error, sensor (n_test / required unused)
   int batch = 4096;       // slots per worker thread
 };
 
@@ -65,6 +65,10 @@ void validate_zone(const PendulumModel& model, const ZoneSpec& spec);
 
 // Initial states of one cell (tests_per_cell rows), a pure function of (seed, cell).
 Eigen::MatrixXd zone_cell_states(const PendulumModel& model, const ZoneSpec& spec, int ix, int iy);
+
+// The seed of one cell's observation noise: its test t draws from
+// random_stream(seed, sensor_noise_stream(t)), as evaluate_from(.., seed) does for its test t.
+std::uint64_t zone_cell_noise_seed(const ZoneSpec& spec, int ix, int iy);
 
 // Runs the zone with one worker thread per controller (each controller used by one thread
 // only; each thread should have its own copy of the policy). Controllers must be row-wise:
