@@ -68,7 +68,6 @@ void reject_ignored_curriculum_flags(const CurriculumConfig& cl, const CLI::Opti
 // same run, continued further, and config.toml records it).
 TrainConfig resumed_config(const TrainFlags& f, const CLI::App& app) {
   for (const CLI::Option* o : app.get_options())
-  for (const CLI::Option* o : app.get_options())
     if (o->count() > 0 && flag_name(o) != "--resume" && flag_name(o) != "--quiet" &&
         flag_name(o) != "--threads" && flag_name(o) != "--max-steps")
       throw UserError(fmt::format("{} cannot be given with --resume: the run continues as its config.toml "
