@@ -156,7 +156,13 @@ std::vector<Setting> settings(TrainConfig& c) {
   using G = SettingGroup;
   std::vector<Setting> out;
   const auto add = [&out](const char* section, const char* key, SettingPtr p, const char* help, G group) -> Setting& {
-    out.push_back(Setting{section, key, p, help, group});
+    Setting s{};
+    s.section = section;
+    s.key = key;
+    s.ptr = p;
+    s.help = help;
+    s.group = group;
+    out.push_back(std::move(s));
     return out.back();
   };
   // Run: what is trained, how long, how many copies.
