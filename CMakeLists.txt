@@ -167,7 +167,8 @@ nlinkrl_unity(nlinkrl_torch 6)
 # rl's rollout buffer and normalisers need no LibTorch header.
 set(NLINKRL_LIB_TORCH actor_controller actor_critic actor_export ppo  # rl
     checkpoint_manager lqr_policy opened_policy policy_controller policy_file  # io
-    trainer progress_row)  # train
+    trainer progress_row ppo_learner rollout_collector evaluation_gate progress_log progress_printer
+    run_checkpoints)  # train
 nlinkrl_skip_pch("${NLINKRL_TORCH_SOURCES}" "${NLINKRL_LIB_TORCH}")
 
 # The sweep runs trainings (train()) but includes no LibTorch header.

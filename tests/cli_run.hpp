@@ -37,6 +37,21 @@ inline int count_lines(const std::string& s) {
   return n;
 }
 
+// `nlinkrl args` fails as a user error should: exit 2 and one line on stderr, "nlinkrl: error:
+// ..." containing `expected`; with `notes`, notes may come before that line (it stays the last).
+// Standard output (e.g. lqr's gains, printed before the write fails) is not looked at.
+inline void check_one_line_error(const std::string& args, const std::string& expected, bool notes = false) {
+  const auto r = run_cli(args + " 2>&1 >/dev/null", false);
+  INFO("nlinkrl " << args << "\n" << r.out);
+  CHECK(r.code == 2);
+  const auto last = r.out.rfind("nlinkrl: error: ");
+  REQUIRE(last != std::string::npos);
+  CHECK(r.out.find('\n', last) == r.out.size() - 1);  // the error is the last line
+  if (!notes) CHECK(count_lines(r.out) == 1);
+  if (!notes) CHECK(last == 0);
+  CHECK_THAT(r.out, Catch::Contains(expected));
+}
+
 inline std::string read_text(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   return std::string((std::istreambuf_iterator<char>(in)), {});

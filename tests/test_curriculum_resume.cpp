@@ -67,10 +67,10 @@ TEST_CASE("adaptive curriculum: stopped and resumed mid-curriculum equals an uni
   train(c, a, false, {true});
   const auto mid = CheckpointManager(a, 3).latest();
   REQUIRE(mid);
-  const double saved = mid->curriculum.at("state").at("level").get<double>();
+  const double saved = mid->at("curriculum").at("state").at("level").get<double>();
   CHECK(saved > 0.0);
   CHECK(saved < 1.0);
-  CHECK(mid->curriculum.at("state").at("rollouts").get<long>() == 2);
+  CHECK(mid->at("curriculum").at("state").at("rollouts").get<long>() == 2);
 
   c.max_steps = 12 * 1280;  // beyond max_rollouts(): the help must be gone by then
   train(c, a, true, {true});
@@ -83,7 +83,7 @@ TEST_CASE("adaptive curriculum: stopped and resumed mid-curriculum equals an uni
   CHECK(levels.at(AdaptiveParams{}.max_rollouts() - 1) == 0.0);
   const auto end = CheckpointManager(a, 3).latest();
   REQUIRE(end);
-  CHECK(end->curriculum.at("state").at("level").get<double>() == 0.0);
+  CHECK(end->at("curriculum").at("state").at("level").get<double>() == 0.0);
 }
 
 TEST_CASE("the adaptive rule's parameters from the config reach the trainer", "[curriculum][train]") {
@@ -104,5 +104,5 @@ TEST_CASE("the adaptive rule's parameters from the config reach the trainer", "[
   // And the resume state records them, so a resume cannot change them silently.
   const auto saved = CheckpointManager(dir, 3).latest();
   REQUIRE(saved);
-  CHECK(saved->curriculum.at("min_step").get<double>() == 0.9);
+  CHECK(saved->at("curriculum").at("min_step").get<double>() == 0.9);
 }

@@ -285,13 +285,13 @@ TEST_CASE("normalised training: stopped and resumed equals uninterrupted; evalua
   REQUIRE(saved);
   double count = RunningMeanStd::kInitialCount;
   for (int i = 0; i < 1 + 6 * n; ++i) count = 1.0 + count;
-  CHECK(saved->normalizer.at("obs_rms").at("count").get<double>() == count);
-  CHECK(saved->normalizer.at("reward").at("ret_rms").at("count").get<double>() ==
+  CHECK(saved->at("normalizer").at("obs_rms").at("count").get<double>() == count);
+  CHECK(saved->at("normalizer").at("reward").at("ret_rms").at("count").get<double>() ==
         Approx(RunningMeanStd::kInitialCount + 6.0 * n));
   // And they are policy.pt's: its module carries exactly the checkpoint's means.
   const LoadedPolicy p = load_policy(b + "/policy.pt");
   const torch::Tensor mean = p.module.attr("obs_mean").toTensor();
-  const auto want = saved->normalizer.at("obs_rms").at("mean").get<std::vector<double>>();
+  const auto want = saved->at("normalizer").at("obs_rms").at("mean").get<std::vector<double>>();
   REQUIRE(mean.numel() == static_cast<long>(want.size()));
   for (size_t i = 0; i < want.size(); ++i) CHECK(mean[i].item<double>() == want[i]);
 }

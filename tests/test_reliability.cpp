@@ -21,6 +21,7 @@
 #include "cli_run.hpp"
 #include "nlinkrl/io/checkpoint_manager.hpp"
 #include "nlinkrl/io/policy_file.hpp"
+#include "nlinkrl/train/ppo_learner.hpp"
 #include "nlinkrl/train/trainer.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/dir_lock.hpp"
@@ -31,24 +32,12 @@
 namespace fs = std::filesystem;
 using nlinkrl::test::count_lines;
 using nlinkrl::test::read_text;
+using nlinkrl::test::check_one_line_error;
 using nlinkrl::test::run_cli;
 
 namespace {
 
 const std::string kPolicy = std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt";
-
-// One line on stderr (the error) and exit 2; a note before it is allowed when `notes` is set.
-// Standard output (e.g. lqr's gains, printed before the write fails) is not looked at.
-void check_one_line_error(const std::string& args, const std::string& expected, bool notes = false) {
-  const auto r = run_cli(args + " 2>&1 >/dev/null", false);
-  INFO("nlinkrl " << args << "\n" << r.out);
-  CHECK(r.code == 2);
-  const auto last = r.out.rfind("nlinkrl: error: ");
-  REQUIRE(last != std::string::npos);
-  CHECK(r.out.find('\n', last) == r.out.size() - 1);  // the error is the last line
-  if (!notes) CHECK(count_lines(r.out) == 1);
-  CHECK_THAT(r.out, Catch::Contains(expected));
-}
 
 std::vector<std::string> temporaries_in(const std::string& dir) {
   std::vector<std::string> out;
@@ -200,15 +189,17 @@ TEST_CASE("an unusable newest checkpoint is named and the next one used; the res
   const std::vector<std::pair<std::string, std::string>> damages = {
       {"episode_steps", "episode_steps is empty"},
       {"episode_starts", "episode_starts and episode_steps differ in size"},
-      {"timesteps", "a counter (timesteps, rollouts, evaluations, adam_steps) is negative"},
+      {"timesteps", "a counter (timesteps, rollouts, evaluations) is negative"},
       {"params", "params are empty or not finite"},
       {"rng_env", "a random-generator state cannot be read"},
   };
   for (const auto& [field, reason] : damages) {
     auto j = nlohmann::json::parse(good);
-    if (field == "timesteps") j[field] = -1;
-    else if (field == "rng_env") j[field] = "not a generator";
-    else j[field] = nlohmann::json::array();
+    // Each field in the state of the component that owns it.
+    const std::string owner = field == "timesteps" ? "counters" : field == "params" ? "learner" : "collector";
+    if (field == "timesteps") j[owner][field] = -1;
+    else if (field == "rng_env") j[owner][field] = "not a generator";
+    else j[owner][field] = nlohmann::json::array();
     std::ofstream(newest) << j.dump();
     const std::string copy = base + "/copy_" + field;
     fs::copy(resumed, copy, fs::copy_options::recursive);
@@ -227,7 +218,7 @@ TEST_CASE("an unusable newest checkpoint is named and the next one used; the res
   auto r = run_cli("train --resume " + base + "/copy_text --max-steps 5120 --quiet");
   CHECK(r.code == 0);
   CHECK_THAT(r.out, Catch::Contains("is not valid JSON)"));
-  std::ofstream(newest) << R"({"format": "nlinkrl-resume", "timesteps": "many"})";
+  std::ofstream(newest) << R"({"format": "nlinkrl-resume", "format_version": 2, "counters": {"timesteps": "many"}})";
   fs::copy(resumed, base + "/copy_shape", fs::copy_options::recursive);
   r = run_cli("train --resume " + base + "/copy_shape --max-steps 5120 --quiet");
   CHECK(r.code == 0);
@@ -371,8 +362,9 @@ TEST_CASE("a resume file with a number too large for a double is not valid JSON"
 // tests/fuzz/regressions/resume_state: a counter that is a float, or a whole number its type
 // cannot hold, would have been converted (undefined for 1e300) or wrapped.
 TEST_CASE("a resume file whose counters are not whole numbers of their type is refused", "[reliability][resume]") {
-  for (const char* text : {R"({"format": "nlinkrl-resume", "timesteps": 1e300})",
-                           R"({"format": "nlinkrl-resume", "timesteps": 0, "rollouts": 4294967297})"}) {
+  for (const char* text : {R"({"format": "nlinkrl-resume", "format_version": 2, "counters": {"timesteps": 1e300}})",
+                           R"({"format": "nlinkrl-resume", "format_version": 2, "counters": {"timesteps": 0,
+                               "rollouts": 4294967297}})"}) {
     INFO(text);
     CHECK_THROWS_WITH(nlinkrl::read_resume_state(text, "r.json"), Catch::Contains("is not a whole number"));
   }

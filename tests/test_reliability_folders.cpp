@@ -30,19 +30,10 @@ extern char** environ;
 namespace fs = std::filesystem;
 using nlinkrl::test::count_lines;
 using nlinkrl::test::read_text;
+using nlinkrl::test::check_one_line_error;
 using nlinkrl::test::run_cli;
 
 namespace {
-
-// One line on stderr, exit 2, naming `expected`; stdout is not looked at.
-void folders_one_line_error(const std::string& args, const std::string& expected) {
-  const auto r = run_cli(args + " 2>&1 >/dev/null", false);
-  INFO("nlinkrl " << args << "\n" << r.out);
-  CHECK(r.code == 2);
-  CHECK(count_lines(r.out) == 1);
-  CHECK_THAT(r.out, Catch::Contains("nlinkrl: error: "));
-  CHECK_THAT(r.out, Catch::Contains(expected));
-}
 
 // A finished shard folder made by hand (no training): spec.toml, shard.json, cells/, and one
 // results row per cell of `cells`.
@@ -76,26 +67,26 @@ TEST_CASE("sweep merge takes the folder's lock and writes only into a new, empty
   {
     const nlinkrl::DirectoryLock held(dir + "/live", "sweep");
     std::ofstream(dir + "/live/merge.json") << "{}\n";  // even one that looks like a merge
-    folders_one_line_error(merge + dir + "/live", "is in use by another sweep (pid " + std::to_string(::getpid()));
+    check_one_line_error(merge + dir + "/live", "is in use by another sweep (pid " + std::to_string(::getpid()));
   }
   CHECK(read_text(dir + "/live/spec.toml") == other.canonical());
   CHECK_FALSE(fs::exists(dir + "/live/results.csv"));
 
   // A finished shard of another sweep: its cells/ would sit beside this spec.
-  folders_one_line_error(merge + dir + "/o1", "is not empty and not an earlier merge");
+  check_one_line_error(merge + dir + "/o1", "is not empty and not an earlier merge");
   CHECK(read_text(dir + "/o1/spec.toml") == other.canonical());
   // A folder of the user's: refused before a .lock is put into it.
   fs::create_directories(dir + "/mine");
   std::ofstream(dir + "/mine/notes.txt") << "mine\n";
-  folders_one_line_error(merge + dir + "/mine", "it holds 'notes.txt'");
+  check_one_line_error(merge + dir + "/mine", "it holds 'notes.txt'");
   CHECK_FALSE(fs::exists(dir + "/mine/.lock"));
   // spec.toml without the merge marker is a sweep's folder, not a merge.
   fs::create_directories(dir + "/bare");
   std::ofstream(dir + "/bare/spec.toml") << spec.canonical();
-  folders_one_line_error(merge + dir + "/bare", "holds a sweep, not an earlier merge");
+  check_one_line_error(merge + dir + "/bare", "holds a sweep, not an earlier merge");
   // A file where the folder should be.
   std::ofstream(dir + "/file") << "x\n";
-  folders_one_line_error(merge + dir + "/file", "exists and is not a folder");
+  check_one_line_error(merge + dir + "/file", "exists and is not a folder");
 
   // New and empty folders are fine, and so is repeating the merge into its own output.
   fs::create_directories(dir + "/empty");
@@ -107,7 +98,7 @@ TEST_CASE("sweep merge takes the folder's lock and writes only into a new, empty
     CHECK(read_text(out + "/spec.toml") == spec.canonical());
   }
   // ... but not a merge of another spec over it.
-  folders_one_line_error("sweep merge " + dir + "/o1 --out " + dir + "/new", "holds the merge of another sweep");
+  check_one_line_error("sweep merge " + dir + "/o1 --out " + dir + "/new", "holds the merge of another sweep");
   CHECK(read_text(dir + "/new/spec.toml") == spec.canonical());
   fs::remove_all(dir);
 }
@@ -209,8 +200,8 @@ TEST_CASE("one folder, one training: a second train or --resume into a held fold
     const nlinkrl::DirectoryLock held(run, "training");
     const std::string before = read_text(run + "/progress.csv");
     const std::string holder = "is in use by another training (pid " + std::to_string(::getpid());
-    folders_one_line_error("train --resume " + run + " --max-steps 2560 --quiet", holder);
-    folders_one_line_error("train --max-steps 1280 --quiet --out " + run, holder);
+    check_one_line_error("train --resume " + run + " --max-steps 2560 --quiet", holder);
+    check_one_line_error("train --max-steps 1280 --quiet --out " + run, holder);
     CHECK(read_text(run + "/progress.csv") == before);
   }
   // Released: the resume runs.

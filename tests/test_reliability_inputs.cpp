@@ -23,21 +23,12 @@
 namespace fs = std::filesystem;
 using nlinkrl::test::count_lines;
 using nlinkrl::test::read_text;
+using nlinkrl::test::check_one_line_error;
 using nlinkrl::test::run_cli;
 
 namespace {
 
 const std::string kPolicyIn = std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt";
-
-// One line on stderr, exit 2, naming `expected`; stdout is not looked at.
-void inputs_one_line_error(const std::string& args, const std::string& expected) {
-  const auto r = run_cli(args + " 2>&1 >/dev/null", false);
-  INFO("nlinkrl " << args << "\n" << r.out);
-  CHECK(r.code == 2);
-  CHECK(count_lines(r.out) == 1);
-  CHECK(r.out.rfind("nlinkrl: error: ", 0) == 0);
-  CHECK_THAT(r.out, Catch::Contains(expected));
-}
 
 // Files in `dir` (recursively) whose name marks a temporary.
 std::vector<std::string> leftovers_in(const std::string& dir) {
@@ -64,9 +55,9 @@ TEST_CASE("no temporaries left: animate's failed outputs, and a resume sweeps it
           "[reliability][temporaries]") {
   const std::string dir = nlinkrl::test::fresh_dir("reli", "temps", true);
   const std::string animate = "animate " + kPolicyIn + " --seconds 0.2 --fps 5 --out " + dir + "/a.gif";
-  inputs_one_line_error(animate + " --trajectory /dev/full", "No space left on device");
+  check_one_line_error(animate + " --trajectory /dev/full", "No space left on device");
   fs::create_directories(dir + "/adir");
-  inputs_one_line_error(animate + " --trajectory " + dir + "/adir", "it is a directory");
+  check_one_line_error(animate + " --trajectory " + dir + "/adir", "it is a directory");
   CHECK(leftovers_in(dir).empty());
   CHECK_FALSE(fs::exists(dir + "/a.gif"));
 
@@ -103,13 +94,13 @@ TEST_CASE("an output that is an input, by file identity, is refused before any w
   fs::create_hard_link(p, dir + "/hard.pt");
   fs::create_directories(dir + "/sub");
   const std::string eval = "eval " + p + " --tests 2 --n-eval 50";
-  inputs_one_line_error(eval + " --dump-actions " + p, "--dump-actions '" + p + "' is the same file as the policy");
-  inputs_one_line_error(eval + " --dump-actions " + dir + "/sub/../p.pt", "is the same file as the policy");
-  inputs_one_line_error(eval + " --dump-actions " + dir + "/link.pt", "is the same file as the policy");
-  inputs_one_line_error(eval + " --dump-actions " + dir + "/hard.pt", "is the same file as the policy");
-  inputs_one_line_error(eval + " --trace-test 1 --trace " + p, "--trace '" + p + "' is the same file as the policy");
+  check_one_line_error(eval + " --dump-actions " + p, "--dump-actions '" + p + "' is the same file as the policy");
+  check_one_line_error(eval + " --dump-actions " + dir + "/sub/../p.pt", "is the same file as the policy");
+  check_one_line_error(eval + " --dump-actions " + dir + "/link.pt", "is the same file as the policy");
+  check_one_line_error(eval + " --dump-actions " + dir + "/hard.pt", "is the same file as the policy");
+  check_one_line_error(eval + " --trace-test 1 --trace " + p, "--trace '" + p + "' is the same file as the policy");
   // Two outputs into one file that does not exist yet.
-  inputs_one_line_error(eval + " --trace-test 1 --trace " + dir + "/x.csv --dump-actions " + dir + "/sub/../x.csv",
+  check_one_line_error(eval + " --trace-test 1 --trace " + dir + "/x.csv --dump-actions " + dir + "/sub/../x.csv",
                         "is the same file as --dump-actions");
   CHECK(read_text(p) == policy);
   CHECK_FALSE(fs::exists(dir + "/x.csv"));
@@ -117,18 +108,18 @@ TEST_CASE("an output that is an input, by file identity, is refused before any w
   CHECK(run_cli(eval + " --trace-test 1 --trace /dev/null --dump-actions /dev/null").code == 0);
 
   const std::string animate = "animate " + p + " --seconds 0.2 --fps 5";
-  inputs_one_line_error(animate + " --out " + dir + "/a.gif --trajectory " + p, "--trajectory '" + p + "' is the same file as the policy");
-  inputs_one_line_error(animate + " --out " + dir + "/a.gif --trajectory " + dir + "/a.gif", "is the same file as --out");
-  inputs_one_line_error(animate + " --out " + dir + "/a.gif --compare " + dir + "/hard.pt --trajectory " + dir + "/link.pt",
+  check_one_line_error(animate + " --out " + dir + "/a.gif --trajectory " + p, "--trajectory '" + p + "' is the same file as the policy");
+  check_one_line_error(animate + " --out " + dir + "/a.gif --trajectory " + dir + "/a.gif", "is the same file as --out");
+  check_one_line_error(animate + " --out " + dir + "/a.gif --compare " + dir + "/hard.pt --trajectory " + dir + "/link.pt",
                         "is the same file as the policy");
   CHECK(read_text(p) == policy);
 
   std::ofstream(dir + "/c.toml") << "[model]\nlinks = 1\n";
-  inputs_one_line_error("lqr --config " + dir + "/c.toml --out " + dir + "/c.toml", "--out '" + dir + "/c.toml' is the same file as --config");
+  check_one_line_error("lqr --config " + dir + "/c.toml --out " + dir + "/c.toml", "--out '" + dir + "/c.toml' is the same file as --config");
   CHECK(read_text(dir + "/c.toml") == "[model]\nlinks = 1\n");
   fs::create_directories(dir + "/run");
   std::ofstream(dir + "/run/config.toml") << "[run]\nmax_steps = 1280\n";
-  inputs_one_line_error("train --config " + dir + "/run/config.toml --out " + dir + "/run", "is the same file as --config");
+  check_one_line_error("train --config " + dir + "/run/config.toml --out " + dir + "/run", "is the same file as --config");
   CHECK(read_text(dir + "/run/config.toml") == "[run]\nmax_steps = 1280\n");
 
   // A zone written over the zone.csv it overlays.
@@ -136,7 +127,7 @@ TEST_CASE("an output that is an input, by file identity, is refused before any w
   REQUIRE(run_cli(zone).code == 0);
   const std::string before = read_text(dir + "/z/zone.csv");
   // (without --no-plot, which --overlay excludes: refused before any work, nothing is drawn)
-  inputs_one_line_error("zone " + p + " --grid 3 --tests-per-cell 1 --n-eval 50 --out " + dir + "/z --overlay " + dir + "/z",
+  check_one_line_error("zone " + p + " --grid 3 --tests-per-cell 1 --n-eval 50 --out " + dir + "/z --overlay " + dir + "/z",
                         "is the same file as --overlay");
   CHECK(read_text(dir + "/z/zone.csv") == before);
 
@@ -155,7 +146,7 @@ TEST_CASE("an empty string for a text option is an error, not the default", "[re
         "animate " + kPolicyIn + " --out a.gif --script ''", "animate " + kPolicyIn + " --out a.gif --title ''",
         "zone " + kPolicyIn + " --axes ''", "zone " + kPolicyIn + " --plot-script ''", "zone " + kPolicyIn + " --out ''",
         "lqr --links 1 --out ''", "sweep --shard=", "simulate --links 1 --force-csv ''"})
-    inputs_one_line_error(args, "an empty value is not allowed");
+    check_one_line_error(args, "an empty value is not allowed");
 }
 
 TEST_CASE("user-caused ends of sweep and merge exit 2, not 1 (internal errors)", "[reliability][exit-codes]") {
@@ -189,7 +180,7 @@ TEST_CASE("small inconsistencies: shard numbers as integers are read, long value
   const std::string dir = nlinkrl::test::fresh_dir("reli", "small", true);
   std::ofstream(dir + "/spec.toml") << "[sweep]\ncases = 2\n";
   for (const std::string shard : {"' 1/2'", "+1/2", "1/+2", "'1/2 '", "1/", "/2", "0x1/2", "1/2/3", "3/2", "0/2"})
-    inputs_one_line_error("sweep " + dir + "/spec.toml --dry-run --shard " + shard, "must be i/n with 1 <= i <= n");
+    check_one_line_error("sweep " + dir + "/spec.toml --dry-run --shard " + shard, "must be i/n with 1 <= i <= n");
   CHECK(run_cli("sweep " + dir + "/spec.toml --dry-run --shard 2/2").code == 0);
   // A 10 MB line of --force-csv: the error quotes its start and its size, not the line.
   std::ofstream(dir + "/long.csv") << std::string(10 * 1024 * 1024, '7') << "x\n";
@@ -212,11 +203,11 @@ TEST_CASE("inputs are regular files within a cap: a FIFO or a device is one line
   INFO(r.out);
   CHECK_THAT(r.out, Catch::Contains(regular));
   CHECK_THAT(r.out, Catch::EndsWith("rc=2\n"));
-  inputs_one_line_error("simulate --links 1 --steps 4 --force-csv /dev/zero", regular);
-  inputs_one_line_error("sweep /dev/zero --dry-run", regular);
-  inputs_one_line_error("train --config /dev/zero --max-steps 1280 --quiet --out " + dir + "/r", regular);
-  inputs_one_line_error("zone " + kPolicyIn + " --grid 3 --out " + dir + "/z --overlay /dev/zero", regular);
-  inputs_one_line_error("animate " + kPolicyIn + " --out " + dir + "/a.gif --compare /dev/zero", regular);
+  check_one_line_error("simulate --links 1 --steps 4 --force-csv /dev/zero", regular);
+  check_one_line_error("sweep /dev/zero --dry-run", regular);
+  check_one_line_error("train --config /dev/zero --max-steps 1280 --quiet --out " + dir + "/r", regular);
+  check_one_line_error("zone " + kPolicyIn + " --grid 3 --out " + dir + "/z --overlay /dev/zero", regular);
+  check_one_line_error("animate " + kPolicyIn + " --out " + dir + "/a.gif --compare /dev/zero", regular);
   // The cap, checked before a byte is read.
   std::ofstream(dir + "/eleven") << "01234567890";
   CHECK(nlinkrl::read_file(dir + "/eleven", 11) == "01234567890");
@@ -242,7 +233,7 @@ TEST_CASE("a failing drawing script or benchmark filter: one line on stderr, not
   const auto bench = run_cli("bench env --filter '[' --repetitions 1", false);
   CHECK(bench.code == 2);
   CHECK(bench.out.empty());
-  inputs_one_line_error("bench env --filter '[' --repetitions 1", "--filter '[' is not a valid regular expression");
+  check_one_line_error("bench env --filter '[' --repetitions 1", "--filter '[' is not a valid regular expression");
   fs::remove_all(dir);
 }
 

@@ -15,6 +15,7 @@
 namespace fs = std::filesystem;
 using nlinkrl::test::count_lines;
 using nlinkrl::test::read_text;
+using nlinkrl::test::check_one_line_error;
 using nlinkrl::test::run_cli;
 
 namespace {
@@ -31,16 +32,6 @@ std::vector<std::string> outputs_temporaries(const std::string& dir) {
       out.push_back(e.path().string());
   }
   return out;
-}
-
-// exit 2 and one line on stderr naming `expected`.
-void outputs_one_line_error(const std::string& args, const std::string& expected) {
-  const auto r = run_cli(args + " 2>&1 >/dev/null", false);
-  INFO("nlinkrl " << args << "\n" << r.out);
-  CHECK(r.code == 2);
-  CHECK(count_lines(r.out) == 1);
-  CHECK(r.out.rfind("nlinkrl: error: ", 0) == 0);
-  CHECK_THAT(r.out, Catch::Contains(expected));
 }
 
 }  // namespace
@@ -62,7 +53,7 @@ TEST_CASE("the drawing scripts' outputs follow the C++ writer's rules", "[reliab
   // A device is written through: /dev/full fails in one line, /dev/null succeeds; neither replaced.
   fs::create_symlink("/dev/full", dir + "/full.gif");
   fs::create_symlink("/dev/null", dir + "/null.gif");
-  outputs_one_line_error(animate + dir + "/full.gif", "'" + dir + "/full.gif': No space left on device");
+  check_one_line_error(animate + dir + "/full.gif", "'" + dir + "/full.gif': No space left on device");
   CHECK(run_cli(animate + dir + "/null.gif").code == 0);
   CHECK(fs::is_symlink(dir + "/full.gif"));
   CHECK(fs::is_symlink(dir + "/null.gif"));
@@ -70,13 +61,13 @@ TEST_CASE("the drawing scripts' outputs follow the C++ writer's rules", "[reliab
   CHECK(fs::is_character_file("/dev/null"));
   // A target that cannot be made (no file can be created in /proc/sys, even as root).
   fs::create_symlink("/proc/sys/nlinkrl-test.gif", dir + "/proc.gif");
-  outputs_one_line_error(animate + dir + "/proc.gif", "proc.gif'");
+  check_one_line_error(animate + dir + "/proc.gif", "proc.gif'");
 
   // zone.png: the same rules through plot_zone.py.
   const std::string zone = "zone " + kOutPolicy + " --grid 2 --tests-per-cell 1 --n-eval 50 --out ";
   fs::create_directories(dir + "/z");
   fs::create_symlink("/dev/full", dir + "/z/zone.png");
-  outputs_one_line_error(zone + dir + "/z", "zone.png': No space left on device");
+  check_one_line_error(zone + dir + "/z", "zone.png': No space left on device");
   CHECK(fs::is_symlink(dir + "/z/zone.png"));
   fs::remove(dir + "/z/zone.png");
   fs::create_symlink("../other/p.png", dir + "/z/zone.png");
@@ -85,9 +76,9 @@ TEST_CASE("the drawing scripts' outputs follow the C++ writer's rules", "[reliab
   CHECK(read_text(dir + "/other/p.png").substr(1, 3) == "PNG");
   fs::remove(dir + "/z/zone.png");
   fs::create_symlink("/proc/sys/nlinkrl-test.png", dir + "/z/zone.png");
-  outputs_one_line_error(zone + dir + "/z", "zone.png'");
+  check_one_line_error(zone + dir + "/z", "zone.png'");
   fs::create_directories(dir + "/y/zone.png");
-  outputs_one_line_error(zone + dir + "/y", "zone.png': it is a directory");
+  check_one_line_error(zone + dir + "/y", "zone.png': it is a directory");
   // A regular zone.png is replaced by a new file (renamed over, not rewritten in place).
   fs::create_directories(dir + "/r");
   { std::ofstream(dir + "/r/zone.png") << "old"; }

@@ -18,22 +18,13 @@
 namespace fs = std::filesystem;
 using nlinkrl::test::count_lines;
 using nlinkrl::test::read_text;
+using nlinkrl::test::check_one_line_error;
 using nlinkrl::test::run_cli;
 
 namespace {
 
 const fs::path kRegressions = fs::path(NLINKRL_SOURCE_DIR) / "tests" / "regressions";
 const std::string kRowsSpec = (kRegressions / "results_csv" / "spec.toml").string();
-
-// One line on stderr, exit 2, naming `expected`; stdout is not looked at.
-void rows_one_line_error(const std::string& args, const std::string& expected) {
-  const auto r = run_cli(args + " 2>&1 >/dev/null", false);
-  INFO("nlinkrl " << args << "\n" << r.out);
-  CHECK(r.code == 2);
-  CHECK(count_lines(r.out) == 1);
-  CHECK(r.out.rfind("nlinkrl: error: ", 0) == 0);
-  CHECK_THAT(r.out, Catch::Contains(expected));
-}
 
 void rows_write(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
 
@@ -79,19 +70,19 @@ TEST_CASE("results.csv rows are read by the spec's columns and types, on a re-ru
   int k = 0;
   for (const auto& c : cases) {
     const std::string text = header + "\n" + c.row + "\n", d = rows_folder(root + "/bad" + std::to_string(k++), text);
-    rows_one_line_error("sweep " + kRowsSpec + " --out " + d, "results.csv' " + c.expected);
+    check_one_line_error("sweep " + kRowsSpec + " --out " + d, "results.csv' " + c.expected);
     CHECK(read_text(d + "/results.csv") == text);
     CHECK(fs::is_empty(d + "/cells"));
-    rows_one_line_error("sweep merge " + d + " --out " + d + "_merged", "results.csv' " + c.expected);
+    check_one_line_error("sweep merge " + d + " --out " + d + "_merged", "results.csv' " + c.expected);
     CHECK_FALSE(fs::exists(d + "_merged/results.csv"));
   }
   // A changed header: the shard is refused, its rows not dropped in silence.
   const std::string renamed = "cell,run.action,seed,success,steps" + header.substr(header.find(",wall_s"));
   const std::string shard2 = rows_folder(root + "/renamed", renamed + "\n" + good.substr(good.find('\n') + 1));
   const std::string shard1 = rows_folder(root + "/shard1", header + "\n");
-  rows_one_line_error("sweep merge " + shard1 + " " + shard2 + " --out " + root + "/m",
+  check_one_line_error("sweep merge " + shard1 + " " + shard2 + " --out " + root + "/m",
                       "renamed/results.csv' line 1: the header is not this sweep's: column 5 is 'steps'");
-  rows_one_line_error("sweep " + kRowsSpec + " --out " + shard2, "column 5 is 'steps' where this sweep has 'timesteps'");
+  check_one_line_error("sweep " + kRowsSpec + " --out " + shard2, "column 5 is 'steps' where this sweep has 'timesteps'");
   // Only a last line without its newline is torn (a crash mid-write): dropped, its cell re-run.
   const auto spec = nlinkrl::SweepSpec::from_file(kRowsSpec);
   int torn = -1;
@@ -112,9 +103,9 @@ TEST_CASE("regression corpus: results.csv", "[reliability][results][corpus]") {
     INFO(e.path().string());
     const std::string text = read_text(e.path().string());
     const std::string d = rows_folder(root + "/" + e.path().stem().string(), text);
-    rows_one_line_error("sweep " + kRowsSpec + " --out " + d, d + "/results.csv' line ");
+    check_one_line_error("sweep " + kRowsSpec + " --out " + d, d + "/results.csv' line ");
     CHECK(read_text(d + "/results.csv") == text);
-    rows_one_line_error("sweep merge " + d + " --out " + d + "_m", d + "/results.csv' line ");
+    check_one_line_error("sweep merge " + d + " --out " + d + "_m", d + "/results.csv' line ");
     ++n;
   }
   CHECK(n >= 20);
@@ -126,18 +117,18 @@ TEST_CASE("flags that do not apply are refused, not ignored; a bad decay functio
   const std::string p = std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt";
   const std::string lqr = std::string(NLINKRL_SOURCE_DIR) + "/models/lqr_1link.pt";
   const std::string gif = dir + "/a.gif", short_gif = " --seconds 0.2 --fps 5";
-  rows_one_line_error("animate " + p + " --out " + gif + " --layout overlay", "--layout requires --compare");
-  rows_one_line_error("animate " + p + " --out " + gif + " --seed 3 --state 0,0.1,0,0", "--state excludes --seed");
-  rows_one_line_error("animate --out " + gif + " --force 1 --force-csv " + dir + "/f.csv", "--force excludes --force-csv");
-  rows_one_line_error("eval " + p + " --dump-count 5", "--dump-count requires --dump-actions");
-  rows_one_line_error("zone " + p + " --no-plot --overlay " + dir + "/z.csv", "--overlay excludes --no-plot");
-  rows_one_line_error("zone " + p + " --no-plot --plot-script x.py", "--plot-script excludes --no-plot");
+  check_one_line_error("animate " + p + " --out " + gif + " --layout overlay", "--layout requires --compare");
+  check_one_line_error("animate " + p + " --out " + gif + " --seed 3 --state 0,0.1,0,0", "--state excludes --seed");
+  check_one_line_error("animate --out " + gif + " --force 1 --force-csv " + dir + "/f.csv", "--force excludes --force-csv");
+  check_one_line_error("eval " + p + " --dump-count 5", "--dump-count requires --dump-actions");
+  check_one_line_error("zone " + p + " --no-plot --overlay " + dir + "/z.csv", "--overlay excludes --no-plot");
+  check_one_line_error("zone " + p + " --no-plot --plot-script x.py", "--plot-script excludes --no-plot");
   CHECK_FALSE(fs::exists(gif));
   rows_write(dir + "/cl.toml", "[curriculum]\nfunction = 'nosuch'\n[run]\nmax_steps = 1280\n");
-  rows_one_line_error("train --config " + dir + "/cl.toml --out " + dir + "/r", "decay function 'nosuch' is not one of");
+  check_one_line_error("train --config " + dir + "/cl.toml --out " + dir + "/r", "decay function 'nosuch' is not one of");
   CHECK_FALSE(fs::exists(dir + "/r/policy.pt"));
   rows_write(dir + "/s.toml", "[sweep]\ncases = 1\n[[axis]]\nkey = 'curriculum.function'\nvalues = ['linear', 'nosuch']\n");
-  rows_one_line_error("sweep " + dir + "/s.toml --dry-run --out " + dir + "/s", "(cell 1): decay function 'nosuch'");
+  check_one_line_error("sweep " + dir + "/s.toml --dry-run --out " + dir + "/s", "(cell 1): decay function 'nosuch'");
   // Where they apply, the same flags still work.
   CHECK(run_cli("animate " + p + " --out " + gif + " --layout overlay --compare " + lqr + short_gif).code == 0);
   CHECK(fs::exists(gif));
@@ -167,7 +158,7 @@ TEST_CASE("regression corpus: flags that do not apply", "[reliability][flags][co
     std::string line = read_text(e.path().string());
     while (!line.empty() && line.back() == '\n') line.pop_back();
     INFO(e.path().string());
-    rows_one_line_error(subst(line), "");
+    check_one_line_error(subst(line), "");
     CHECK(fs::is_empty(dir));  // nothing written
     ++n;
   }

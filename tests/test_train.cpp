@@ -62,15 +62,15 @@ TEST_CASE("a run stopped at 4096 steps and resumed to 8192 equals an uninterrupt
   const auto sa = CheckpointManager(a, 3).latest(), sb = CheckpointManager(b, 3).latest();
   REQUIRE(sa);
   REQUIRE(sb);
-  CHECK(sa->timesteps == 8960);
-  CHECK(sa->params == sb->params);
-  CHECK(sa->adam_v == sb->adam_v);
-  CHECK(sa->env_states == sb->env_states);
+  CHECK(sa->counters.timesteps == 8960);
+  CHECK(sa->at("learner").at("params") == sb->at("learner").at("params"));
+  CHECK(sa->at("learner").at("adam_v") == sb->at("learner").at("adam_v"));
+  CHECK(sa->at("collector").at("env_states") == sb->at("collector").at("env_states"));
   // A third run with another seed differs (the comparison above can fail).
   c.seed = 4;
   const std::string other = fresh_dir("other");
   train(c, other, false, {true});
-  CHECK(CheckpointManager(other, 3).latest()->params != sb->params);
+  CHECK(CheckpointManager(other, 3).latest()->at("learner").at("params") != sb->at("learner").at("params"));
 }
 
 TEST_CASE("1-link continuous PPO learns to pass the paper's evaluation", "[train][learning]") {

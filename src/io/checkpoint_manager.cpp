@@ -4,9 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <random>
 #include <regex>
-#include <sstream>
 
 #include <fmt/format.h>
 
@@ -20,85 +18,62 @@ namespace nlinkrl {
 
 namespace fs = std::filesystem;
 
-nlohmann::json ResumeState::to_json() const {
-  nlohmann::json j = {{"format", "nlinkrl-resume"}, {"format_version", 1},
-          {"timesteps", timesteps}, {"rollouts", rollouts}, {"evaluations", evaluations},
-          {"last_loss", last_loss}, {"has_loss", has_loss}, {"wall_s", wall_s},
-          {"params", params}, {"adam_m", adam_m}, {"adam_v", adam_v}, {"adam_steps", adam_steps},
-          {"rng_policy", rng_policy}, {"rng_shuffle", rng_shuffle}, {"rng_env", rng_env},
-          {"env_states", env_states}, {"episode_steps", episode_steps},
-          {"episode_starts", episode_starts}, {"curriculum", curriculum}, {"success", success}};
-  if (!normalizer.is_null()) j["normalizer"] = normalizer;  // files without one stay as before
-  if (!hard_starts.is_null()) j["hard_starts"] = hard_starts;
-  return j;
+nlohmann::json RunCounters::to_json() const {
+  return {{"timesteps", timesteps}, {"rollouts", rollouts}, {"evaluations", evaluations}, {"last_loss", last_loss},
+          {"has_loss", has_loss}, {"success", success}, {"wall_s", wall_s}};
 }
 
-ResumeState ResumeState::from_json(const nlohmann::json& j) {
-  ResumeState s;
+RunCounters RunCounters::from_json(const nlohmann::json& j) {
+  RunCounters c;
   try {
-    if (j.value("format", "") != "nlinkrl-resume") throw UserError("not an nlinkrl resume file");
-    s.timesteps = json_integer_as<decltype(s.timesteps)>(j.at("timesteps"), "resume state timesteps");
-    s.rollouts = json_integer_as<decltype(s.rollouts)>(j.at("rollouts"), "resume state rollouts");
-    s.evaluations = json_integer_as<decltype(s.evaluations)>(j.at("evaluations"), "resume state evaluations");
-    j.at("last_loss").get_to(s.last_loss);
-    j.at("has_loss").get_to(s.has_loss);
-    j.at("wall_s").get_to(s.wall_s);
-    j.at("params").get_to(s.params);
-    j.at("adam_m").get_to(s.adam_m);
-    j.at("adam_v").get_to(s.adam_v);
-    s.adam_steps = json_integer_as<decltype(s.adam_steps)>(j.at("adam_steps"), "resume state adam_steps");
-    j.at("rng_policy").get_to(s.rng_policy);
-    j.at("rng_shuffle").get_to(s.rng_shuffle);
-    j.at("rng_env").get_to(s.rng_env);
-    j.at("env_states").get_to(s.env_states);
-    s.episode_steps = json_integers_as<int>(j.at("episode_steps"), "resume state episode_steps");
-    s.episode_starts = json_integers_as<std::uint8_t>(j.at("episode_starts"), "resume state episode_starts");
-    s.curriculum = j.at("curriculum");
-    j.at("success").get_to(s.success);
-    if (j.contains("normalizer")) s.normalizer = j.at("normalizer");
-    if (j.contains("hard_starts")) s.hard_starts = j.at("hard_starts");
+    c.timesteps = json_integer_as<decltype(c.timesteps)>(j.at("timesteps"), "resume state timesteps");
+    c.rollouts = json_integer_as<decltype(c.rollouts)>(j.at("rollouts"), "resume state rollouts");
+    c.evaluations = json_integer_as<decltype(c.evaluations)>(j.at("evaluations"), "resume state evaluations");
+    j.at("last_loss").get_to(c.last_loss);
+    j.at("has_loss").get_to(c.has_loss);
+    j.at("success").get_to(c.success);
+    j.at("wall_s").get_to(c.wall_s);
   } catch (const nlohmann::json::exception& e) {
-    throw UserError(fmt::format("resume state has a missing or mistyped field: {}", e.what()));
+    throw UserError(fmt::format("resume state has a missing or mistyped counter: {}", e.what()));
   }
-  return s;
+  return c;
 }
 
-void ResumeState::check() const {
+void RunCounters::check() const {
   auto require = [](bool ok, const char* what) {
     if (!ok) throw UserError(fmt::format("resume state: {}", what));
   };
-  auto finite = [](const auto& v) {
-    return std::all_of(v.begin(), v.end(), [](auto x) { return std::isfinite(x); });
-  };
-  require(timesteps >= 0 && rollouts >= 0 && evaluations >= 0 && adam_steps >= 0,
-          "a counter (timesteps, rollouts, evaluations, adam_steps) is negative");
+  require(timesteps >= 0 && rollouts >= 0 && evaluations >= 0, "a counter (timesteps, rollouts, evaluations) is negative");
   require(evaluations <= rollouts, "more evaluations than rollouts");
   require(rollouts == 0 || timesteps % rollouts == 0, "timesteps are not a whole number of rollouts");
   require(std::isfinite(wall_s) && wall_s >= 0, "wall_s is not a finite number >= 0");
   require(!has_loss || std::isfinite(last_loss), "last_loss is not finite");
-  require(!params.empty() && finite(params), "params are empty or not finite");
-  require(adam_m.size() == params.size() && adam_v.size() == params.size(),
-          "the optimiser's moments do not match the parameters in size");
-  require(finite(adam_m) && finite(adam_v) &&
-              std::all_of(adam_v.begin(), adam_v.end(), [](float v) { return v >= 0; }),
-          "the optimiser's moments are not finite (or a second moment is negative)");
-  const size_t copies = episode_steps.size();
-  require(copies >= 1, "episode_steps is empty");
-  require(episode_starts.size() == copies, "episode_starts and episode_steps differ in size");
-  require(std::all_of(episode_starts.begin(), episode_starts.end(), [](std::uint8_t b) { return b <= 1; }),
-          "episode_starts holds a value other than 0 or 1");
-  require(std::all_of(episode_steps.begin(), episode_steps.end(), [](int n) { return n >= 0; }),
-          "episode_steps holds a negative step count");
-  require(!env_states.empty() && env_states.size() % copies == 0, "env_states is not copies x state rows");
-  require(finite(env_states), "env_states are not finite");
-  require(rollouts == 0 || timesteps % (rollouts * static_cast<long>(copies)) == 0,
-          "timesteps do not match the rollouts of this many copies");
-  for (const std::string* r : {&rng_policy, &rng_shuffle, &rng_env}) {
-    std::istringstream in(*r);
-    std::mt19937_64 g;
-    in >> g;
-    require(static_cast<bool>(in), "a random-generator state cannot be read");
-  }
+}
+
+const nlohmann::json& ResumeState::at(const std::string& name) const {
+  const auto it = components.find(name);
+  if (it == components.end()) throw UserError(fmt::format("resume state: no {}", name));
+  return it->second;
+}
+
+nlohmann::json ResumeState::to_json() const {
+  nlohmann::json j = {{"format", "nlinkrl-resume"}, {"format_version", kFormatVersion}, {"counters", counters.to_json()}};
+  for (const auto& [name, state] : components) j[name] = state;
+  return j;
+}
+
+ResumeState ResumeState::from_json(const nlohmann::json& j) {
+  if (!j.is_object() || j.value("format", "") != "nlinkrl-resume") throw UserError("not an nlinkrl resume file");
+  const auto version = j.find("format_version");
+  if (version == j.end() || *version != kFormatVersion)
+    throw UserError(fmt::format("resume state is format_version {}, this nlinkrl reads {} (start the run anew)",
+                                version == j.end() ? std::string("?") : version->dump(), kFormatVersion));
+  ResumeState s;
+  if (!j.contains("counters")) throw UserError("resume state has no counters");
+  s.counters = RunCounters::from_json(j.at("counters"));
+  for (const auto& [name, state] : j.items())
+    if (name != "format" && name != "format_version" && name != "counters") s.components[name] = state;
+  return s;
 }
 
 CheckpointManager::CheckpointManager(std::string run_dir, int keep) : run_dir_(std::move(run_dir)), keep_(keep) {}
@@ -125,8 +100,8 @@ void CheckpointManager::save(const ResumeState& state, const torch::jit::Module&
   auto path = [&](const char* kind, long t, const char* ext) {
     return fmt::format("{}/{}_{:010d}.{}", checkpoint_dir(), kind, t, ext);
   };
-  save_policy(path("policy", state.timesteps, "pt"), policy, meta);
-  write_file_atomic(path("resume", state.timesteps, "json"), state.to_json().dump());
+  save_policy(path("policy", state.counters.timesteps, "pt"), policy, meta);
+  write_file_atomic(path("resume", state.counters.timesteps, "json"), state.to_json().dump());
   auto all = saved_timesteps();
   while (static_cast<int>(all.size()) > keep_) {
     fs::remove(path("resume", all.front(), "json"), ec);

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "nlinkrl/io/checkpoint_manager.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/random.hpp"
@@ -16,13 +17,6 @@ namespace nlinkrl {
 namespace fs = std::filesystem;
 
 namespace {
-
-bool has_checkpoint(const std::string& dir) {
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(dir + "/checkpoints", ec))
-    if (e.path().filename().string().rfind("resume_", 0) == 0) return true;
-  return false;
-}
 
 // A finished attempt's summary.json, or nothing if the attempt has not finished.
 std::optional<TrainSummary> finished_attempt(const std::string& dir) {
@@ -63,7 +57,7 @@ std::uint64_t attempt_seed(std::uint64_t seed, int attempt) {
 std::string attempt_dir(const std::string& run_dir, int attempt) { return fmt::format("{}/attempt_{}", run_dir, attempt); }
 
 TrainSummary train_attempts(const TrainConfig& config, const std::string& run_dir, bool resume,
-                            const TrainOptions& options) {
+                            const TrainOptions& options, const TrainOne& train_one) {
   const std::string summary_path = run_dir + "/summary.json";
   if (resume) {
     if (const auto done = finished_attempt(run_dir); done && done->success)
@@ -87,12 +81,12 @@ TrainSummary train_attempts(const TrainConfig& config, const std::string& run_di
       if (done->success) break;
       continue;
     }
-    const bool go_on = resume && has_checkpoint(dir);
+    const bool go_on = resume && !CheckpointManager(dir, 1).empty();
     if (!go_on) fs::remove_all(dir);
     if (!options.quiet && a > 1)
       fmt::print("nlinkrl train: attempt {} of {} (seed {}): attempt {} spent its budget without passing\n", a,
                  config.attempts, one.seed, a - 1);
-    tries.push_back(train(one, dir, go_on, options));
+    tries.push_back(train_one(one, dir, go_on));
     if (tries.back().success) break;
   }
   // The final policy is the last attempt's: copied beside the run's summary, both atomically.

@@ -1,7 +1,9 @@
 #include "nlinkrl/util/random.hpp"
 
 #include <cmath>
+#include <sstream>
 
+#include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/fixed_math.hpp"
 
 namespace nlinkrl {
@@ -28,6 +30,20 @@ std::uint64_t uniform_index(std::mt19937_64& rng, std::uint64_t n) {
 double standard_normal(std::mt19937_64& rng) {
   const double u1 = 1.0 - uniform01(rng), u2 = uniform01(rng);  // u1 in (0, 1]
   return std::sqrt(-2.0 * fixed::log(u1)) * fixed::cos(2.0 * M_PI * u2);
+}
+
+std::string rng_state_text(const std::mt19937_64& rng) {
+  std::ostringstream s;
+  s << rng;
+  return s.str();
+}
+
+void restore_rng_state(std::mt19937_64& rng, const std::string& text) {
+  std::istringstream s(text);
+  std::mt19937_64 read;
+  s >> read;
+  if (!s) throw UserError("resume state: a random-generator state cannot be read");
+  rng = read;
 }
 
 }  // namespace nlinkrl

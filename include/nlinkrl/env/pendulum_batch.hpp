@@ -72,6 +72,7 @@ class PendulumBatch {
   void reset_done();
 
   std::mt19937_64& rng() { return rng_; }
+  const std::mt19937_64& rng() const { return rng_; }
   // Restores a saved episode counter (training resume).
   void set_episode_steps(int copy, int steps) { episode_steps_[copy] = steps; }
 

@@ -1,11 +1,12 @@
 // Run-directory checkpoints: checkpoints/policy_<t>.pt (TorchScript controller) and
-// checkpoints/resume_<t>.json (networks, optimiser, RNG, counters, environment, curriculum),
+// checkpoints/resume_<t>.json (the counters and each training component's state),
 // both written atomically, the resume file last (it marks the checkpoint complete).
 // The newest `keep` checkpoints are kept.
 #pragma once
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -27,30 +28,29 @@ struct RunCounters {
   bool has_loss = false;
   bool success = false;
   double wall_s = 0;  // at the last checkpoint, or on resume the time already spent
-};
-
-// Everything a run needs to go on exactly: its counters, networks, optimiser, generators,
-// environments, curriculum and normaliser.
-struct ResumeState : RunCounters {
-  std::vector<float> params, adam_m, adam_v;
-  std::int64_t adam_steps = 0;
-  std::string rng_policy, rng_shuffle, rng_env;  // std::mt19937_64 states as text
-  std::vector<double> env_states;                // K x (2N+2), column-major as the batch
-  std::vector<int> episode_steps;
-  std::vector<std::uint8_t> episode_starts;
-  nlohmann::json curriculum;
-  // The observation normaliser's and reward scaler's state ({"obs_rms": .., "reward": ..});
-  // null (and not written) when the run has neither.
-  nlohmann::json normalizer;
-  // run.hard_starts' pool of failed test starts and its generator; null when off.
-  nlohmann::json hard_starts;
 
   nlohmann::json to_json() const;
-  // Reads every field with its type; UserError naming the first missing or mistyped one.
+  static RunCounters from_json(const nlohmann::json& j);  // UserError naming a bad field
+  void check() const;  // counters >= 0 and consistent; UserError naming the first that is not
+};
+
+// Everything a run needs to go on exactly: the loop's counters and each component's own state
+// under its name (train/training_component.hpp: "learner", "collector", "curriculum", "gate",
+// ...), which the component writes and reads; a component the run does not use is absent.
+struct ResumeState {
+  static constexpr int kFormatVersion = 2;  // 1: one flat object (before the components)
+  RunCounters counters;
+  std::map<std::string, nlohmann::json> components;
+
+  bool has(const std::string& name) const { return components.count(name) > 0; }
+  // UserError "resume state: no NAME" when it is absent.
+  const nlohmann::json& at(const std::string& name) const;
+
+  nlohmann::json to_json() const;
+  // The format, the counters and every component's object; UserError naming the first
+  // missing or mistyped field. A component's own fields are checked when it reads them.
   static ResumeState from_json(const nlohmann::json& j);
-  // Every field in range and consistent with the others (counters >= 0, finite numbers, equal
-  // sizes, readable generator states); UserError naming the first that is not.
-  void check() const;
+  void check() const { counters.check(); }
 };
 
 // The text of resume file `path` as latest() reads it: JSON, every field (from_json), check().
@@ -66,6 +66,8 @@ class CheckpointManager {
   // older one is tried. nullopt when there are no checkpoints; UserError when none is usable.
   std::optional<ResumeState> latest(const std::function<void(const ResumeState&)>& fits = {}) const;
   std::string checkpoint_dir() const { return run_dir_ + "/checkpoints"; }
+  // No complete checkpoint (a temporary of one killed mid-write does not count).
+  bool empty() const { return saved_timesteps().empty(); }
 
  private:
   std::vector<long> saved_timesteps() const;

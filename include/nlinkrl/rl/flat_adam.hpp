@@ -16,6 +16,9 @@ class FlatAdam {
   Eigen::VectorXf& exp_avg() { return m_; }
   Eigen::VectorXf& exp_avg_sq() { return v_; }
   std::int64_t& steps() { return t_; }
+  const Eigen::VectorXf& exp_avg() const { return m_; }
+  const Eigen::VectorXf& exp_avg_sq() const { return v_; }
+  std::int64_t steps() const { return t_; }
 
  private:
   float lr_, eps_, beta1_ = 0.9f, beta2_ = 0.999f;

@@ -41,6 +41,7 @@ class Ppo {
   // range; constant schedules ignore it.
   PpoLosses update(const RolloutBuffer& buffer, std::mt19937_64& rng, double progress_remaining);
   FlatAdam& optimizer() { return adam_; }
+  const FlatAdam& optimizer() const { return adam_; }
 
  private:
   ActorCritic& policy_;

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include "nlinkrl/config/train_config.hpp"
@@ -21,9 +22,12 @@ std::uint64_t attempt_seed(std::uint64_t seed, int attempt);
 // The directory of attempt a inside the run directory.
 std::string attempt_dir(const std::string& run_dir, int attempt);
 
-// train() for config.attempts > 1 (train() calls it): each attempt in turn, resuming the one a
-// stopped run was in.
+// One attempt's training: its config (attempts = 1), its folder, whether it goes on from a checkpoint.
+using TrainOne = std::function<TrainSummary(const TrainConfig& one, const std::string& dir, bool resume)>;
+
+// train() for config.attempts > 1: each attempt in turn through train_one (an outer loop over
+// single trainings), resuming the one a stopped run was in.
 TrainSummary train_attempts(const TrainConfig& config, const std::string& run_dir, bool resume,
-                            const TrainOptions& options);
+                            const TrainOptions& options, const TrainOne& train_one);
 
 }  // namespace nlinkrl

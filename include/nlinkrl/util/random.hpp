@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <random>
+#include <string>
 
 namespace nlinkrl {
 
@@ -31,5 +32,10 @@ std::uint64_t uniform_index(std::mt19937_64& rng, std::uint64_t n);
 
 // Standard normal by Box-Muller with no cached second value: the generator is the whole state.
 double standard_normal(std::mt19937_64& rng);
+
+// A generator's whole state as text (the standard's stream format), for resume files; and back:
+// UserError "resume state: a random-generator state cannot be read" when the text is not one.
+std::string rng_state_text(const std::mt19937_64& rng);
+void restore_rng_state(std::mt19937_64& rng, const std::string& text);
 
 }  // namespace nlinkrl
