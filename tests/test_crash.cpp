@@ -108,10 +108,14 @@ std::map<std::string, std::string> rows_without(const std::string& path, const s
   return out;
 }
 
+// A complete checkpoint: resume_<t>.json itself, not the temporary of one killed mid-write
+// (resume_<t>.json.tmp.PID), which the resumed run would remove and then have nothing.
 bool has_checkpoint(const std::string& dir) {
   std::error_code ec;
-  for (const auto& e : fs::directory_iterator(dir + "/checkpoints", ec))
-    if (e.path().filename().string().rfind("resume_", 0) == 0) return true;
+  for (const auto& e : fs::directory_iterator(dir + "/checkpoints", ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("resume_", 0) == 0 && name.size() > 5 && name.compare(name.size() - 5, 5, ".json") == 0) return true;
+  }
   return false;
 }
 

@@ -6,8 +6,11 @@ timesteps for each of 3 seeds). Stable-Baselines3 2.4.1 with Gymnasium 1.0.0 fro
 
   tests/python/test_sb3.py --thirdparty ../shared/thirdparty/python [--train]"""
 import argparse
+import atexit
 import os
+import shutil
 import sys
+import tempfile
 import time
 import unittest
 import warnings
@@ -38,6 +41,10 @@ import nlinkrl.gym  # noqa: E402
 import nlinkrl.sb3  # noqa: E402
 
 torch.set_num_threads(1)
+# SB3's logger makes a folder under the temporary directory for every learn() (SB3-<date>):
+# point it at one of this run's own, removed at exit, so that tests leave nothing behind.
+tempfile.tempdir = tempfile.mkdtemp(prefix="nlinkrl-test-sb3-")
+atexit.register(shutil.rmtree, tempfile.tempdir, True)
 # DESIGN's hyperparameters (docs/reproduction.md: SB3 on the reference environment).
 PAPER = dict(n_steps=1280, batch_size=64, learning_rate=5e-4, device="cpu")
 
