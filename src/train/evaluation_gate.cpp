@@ -1,7 +1,5 @@
 #include "nlinkrl/train/evaluation_gate.hpp"
 
-#include <vector>
-
 #include <fmt/format.h>
 
 #include "nlinkrl/train/eval_seeds.hpp"
@@ -65,42 +63,28 @@ void EvaluationGate::evaluate(int i, Controller& live) {
 
 // eval.confirm_sets: further fresh states (in the box of eval.confirm_x_init); the first set
 // that fails is the evaluation's result (what the row and summary report). Then, with
-// eval.confirm_hard_starts, every state of the pool (its failures are in it already). All of
-// them step as one batch (evaluate_sets), each judged as if alone and in this order.
+// eval.confirm_hard_starts, every state of the pool (its failures are in it already).
 void EvaluationGate::confirm(int i, Controller& live) {
   EvalProtocol gate = protocol_;
   gate.stop_early = true;
   EvalProtocol confirm_gate = gate;
   if (config_.confirm_x_init > 0) confirm_gate.x_init = config_.confirm_x_init;
-  const bool on_pool = config_.confirm_hard_starts && hard_starts_ && !hard_starts_->empty();
-  if (!last_.pass || (config_.confirm_sets == 0 && !on_pool)) return;
-  std::vector<Eigen::MatrixXd> starts;
-  for (int j = 0; j < config_.confirm_sets; ++j)
-    starts.push_back(test_initial_states(model_, confirm_gate, confirm_seed(seed_, i, j)));
-  if (on_pool) starts.push_back(hard_starts_->states());
-  std::vector<int> sizes;
-  Eigen::Index rows = 0;
-  for (const auto& m : starts) {
-    sizes.push_back(static_cast<int>(m.rows()));
-    rows += m.rows();
+  for (int j = 0; last_.pass && j < config_.confirm_sets; ++j) {
+    const Eigen::MatrixXd starts = test_initial_states(model_, confirm_gate, confirm_seed(seed_, i, j));
+    EvalResult r = evaluate_from(model_, live, confirm_gate, starts);
+    if (hard_starts_) hard_starts_->remember_failures(r, starts, protocol_.max_test_error);
+    if (!r.pass) {
+      last_ = std::move(r);
+      confirm_failed_ = j + 1;
+    }
   }
-  Eigen::MatrixXd all(rows, model_.state_dim());
-  rows = 0;
-  for (const auto& m : starts) {
-    all.middleRows(rows, m.rows()) = m;
-    rows += m.rows();
+  if (last_.pass && config_.confirm_hard_starts && hard_starts_ && !hard_starts_->empty()) {
+    EvalResult on_pool = evaluate_from(model_, live, gate, hard_starts_->states());
+    if (!on_pool.pass) {
+      last_ = std::move(on_pool);
+      confirm_failed_ = config_.confirm_sets + 1;
+    }
   }
-  std::vector<EvalResult> results = evaluate_sets(model_, live, gate, all, sizes);
-  EvalResult& r = results.back();
-  if (r.pass) return;
-  const int j = static_cast<int>(results.size()) - 1;  // the first set that failed
-  if (j < config_.confirm_sets) {
-    if (hard_starts_) hard_starts_->remember_failures(r, starts[j], protocol_.max_test_error);
-    confirm_failed_ = j + 1;
-  } else {
-    confirm_failed_ = config_.confirm_sets + 1;  // the pool's own failures are in it already
-  }
-  last_ = std::move(r);
 }
 
 std::string EvaluationGate::describe() const {

@@ -62,13 +62,4 @@ EvalResult evaluate_from(const PendulumModel& model, Controller& controller,
                          const EvalProtocol& protocol, const Eigen::MatrixXd& initial_states,
                          std::uint64_t noise_seed = 0);
 
-// Several sets of tests in one batch (consecutive rows of initial_states, set_sizes[i] each),
-// each judged exactly as evaluate_from judges it alone (test k's noise stream is its index in
-// its set), in order up to the first set that fails: with protocol.stop_early a set stops when
-// it can no longer pass and the sets after it are not needed. Returns the results of sets 0
-// to the first that fails (all when none does). One batch steps faster than many small ones.
-std::vector<EvalResult> evaluate_sets(const PendulumModel& model, Controller& controller, const EvalProtocol& protocol,
-                                      const Eigen::MatrixXd& initial_states, const std::vector<int>& set_sizes,
-                                      std::uint64_t noise_seed = 0);
-
 }  // namespace nlinkrl
