@@ -177,3 +177,38 @@ TEST_CASE("run.attempts is checked", "[attempts][config]") {
   CHECK_THROWS_WITH(c.validate(), Catch::Contains("run.attempts must be in 1..100, got 101"));
   CHECK_THROWS_WITH(TrainConfig::from_toml_string("[run]\nattempts = 1.5\n", "t.toml"), Catch::Contains("attempts"));
 }
+
+TEST_CASE("run.attempt_patience: a training stops after that many failed evaluations, unchanged before",
+          "[attempts][train]") {
+  use_threads(1);
+  // Every rollout is evaluated (lambda_r below any reward) and fails: the network is untrained.
+  TrainConfig c = attempts_failing_config(1);
+  c.max_steps = 8 * 1280;
+  c.eval.trigger = EvalTrigger::kEvery;
+  c.eval.reward_threshold = -1;
+  const std::string full = attempts_fresh_dir("patience-full");
+  const TrainSummary spent = train(c, full, false, {true});
+  REQUIRE(spent.evaluations == 8);  // the case is what it claims: an evaluation per rollout
+  REQUIRE_FALSE(spent.success);
+
+  c.attempt_patience = 3;
+  const std::string cut = attempts_fresh_dir("patience-cut");
+  const TrainSummary stopped = train(c, cut, false, {true});
+  CHECK_FALSE(stopped.success);
+  CHECK(stopped.evaluations == 3);
+  CHECK(stopped.timesteps == 3 * 1280);
+  // The rows before the cut are the full training's: the schedules still follow the budget.
+  const auto a = test::progress_cells(full), b = test::progress_cells(cut);
+  REQUIRE(b.size() == 1 + 3);
+  for (size_t i = 0; i < b.size(); ++i) CHECK(a[i] == b[i]);
+  // A resume of the stopped training trains no further.
+  CHECK(train(c, cut, true, {true}).timesteps == 3 * 1280);
+
+  // With run.attempts the next attempt starts after the cut.
+  c.attempts = 2;
+  const std::string two = attempts_fresh_dir("patience-two");
+  const TrainSummary run = train(c, two, false, {true});
+  REQUIRE(run.attempts.size() == 2);
+  CHECK(run.attempts[0].timesteps == 3 * 1280);
+  CHECK(run.attempts[1].evaluations == 3);
+}

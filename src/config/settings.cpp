@@ -186,6 +186,9 @@ std::vector<Setting> settings(TrainConfig& c) {
   add("run", "attempts", &c.attempts,
       "trainings from fresh seeds until one passes, each with the whole budget, in <out>/attempt_<a>/", G::kRun)
       .in(1, 100).with_flag("--attempts");
+  add("run", "attempt_patience", &c.attempt_patience,
+      "a training that has failed this many evaluations stops (with run.attempts, the next one starts)", G::kRun)
+      .in(0, 1000000).with_note("0: never, it spends the budget").with_flag("--attempt-patience");
   add("run", "checkpoint_every", &c.checkpoint_every, "rollouts between checkpoints", G::kRun).at_least(1);
   add("run", "keep_checkpoints", &c.keep_checkpoints, "checkpoints kept (the newest)", G::kRun).at_least(1);
 

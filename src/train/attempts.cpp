@@ -84,7 +84,7 @@ TrainSummary train_attempts(const TrainConfig& config, const std::string& run_di
     const bool go_on = resume && !CheckpointManager(dir, 1).empty();
     if (!go_on) fs::remove_all(dir);
     if (!options.quiet && a > 1)
-      fmt::print("nlinkrl train: attempt {} of {} (seed {}): attempt {} spent its budget without passing\n", a,
+      fmt::print("nlinkrl train: attempt {} of {} (seed {}): attempt {} ended without passing\n", a,
                  config.attempts, one.seed, a - 1);
     tries.push_back(train_one(one, dir, go_on));
     if (tries.back().success) break;

@@ -85,7 +85,7 @@ class TrainingRun {
     else collector_.reset();
     write_file_atomic(run_dir_ + "/config.toml", config_.to_toml());
     printer_.start(model_.links(), action_name_, config_.seed, budget_, config_.copies, start_extras());
-    while (counters_.timesteps < budget_ && !counters_.success) iterate();
+    while (counters_.timesteps < budget_ && !counters_.success && !gave_up()) iterate();
     return finish();
   }
 
@@ -107,11 +107,15 @@ class TrainingRun {
       if (!counters_.success) losses = update();
     }
     log_row(mean_reward, losses, evaluated, t_rollout);
-    if (counters_.rollouts % config_.checkpoint_every == 0 || counters_.success || counters_.timesteps >= budget_) {
+    if (counters_.rollouts % config_.checkpoint_every == 0 || counters_.success || counters_.timesteps >= budget_ ||
+        gave_up()) {
       counters_.wall_s = wall();
       checkpoints_.save(counters_, components(), exported_actor(), meta());
     }
   }
+
+  // run.attempt_patience: this many evaluations have failed (a pass ends the loop first).
+  bool gave_up() const { return config_.attempt_patience > 0 && counters_.evaluations >= config_.attempt_patience; }
 
   bool evaluate(double mean_reward) {
     const auto t_eval = Clock::now();

@@ -40,6 +40,7 @@ struct TrainConfig {
                                       // (the paper's: training and tests from one range)
   double hard_starts = 0;             // share of training episodes started from failed test starts
   int attempts = 1;                   // trainings from fresh seeds until one passes (train/attempts.hpp)
+  int attempt_patience = 0;           // a training stops after this many failed evaluations (0: never)
   int checkpoint_every = 5;           // rollouts between checkpoints
   int keep_checkpoints = 3;
 

@@ -1,6 +1,6 @@
-// Restarts ([run] attempts, --attempts): a training that spends its budget without passing is
-// started over from a fresh seed, up to `attempts` trainings; the run ends with the first that
-// passes. Each attempt is an ordinary training in <run>/attempt_<a>/ (its config.toml, with
+// Restarts ([run] attempts, --attempts): a training that ends without passing (its budget
+// spent, or run.attempt_patience evaluations failed) is started over from a fresh seed, up to
+// `attempts` trainings; the run ends with the first that passes. Each attempt is an ordinary training in <run>/attempt_<a>/ (its config.toml, with
 // the attempt's seed and attempts = 1, reproduces it alone); <run>/policy.pt and summary.json
 // are the last attempt's policy and the run's totals. The success criterion is unchanged, and
 // the fresh sets (reeval) only judge: no restart is decided on them.
