@@ -32,7 +32,7 @@ TrainSummary combined(const std::vector<TrainSummary>& tries, std::uint64_t run_
   TrainSummary out = tries.back();
   out.seed = run_seed;
   out.timesteps = 0;
-  out.wall_s = out.rollout_s = out.update_s = out.eval_s = 0;
+  out.wall_s = out.rollout_s = out.update_s = out.eval_s = out.confirm_s = 0;
   out.evaluations = 0;
   for (const auto& t : tries) {
     out.timesteps += t.timesteps;
@@ -40,6 +40,7 @@ TrainSummary combined(const std::vector<TrainSummary>& tries, std::uint64_t run_
     out.rollout_s += t.rollout_s;
     out.update_s += t.update_s;
     out.eval_s += t.eval_s;
+    out.confirm_s += t.confirm_s;
     out.evaluations += t.evaluations;
     out.attempts.push_back({t.seed, t.success, t.timesteps, t.wall_s, t.evaluations});
   }

@@ -1,5 +1,7 @@
 #include "nlinkrl/train/evaluation_gate.hpp"
 
+#include <chrono>
+
 #include <fmt/format.h>
 
 #include "nlinkrl/train/eval_seeds.hpp"
@@ -58,7 +60,9 @@ void EvaluationGate::evaluate(int i, Controller& live) {
   last_ = evaluate_from(model_, live, gate, starts);
   if (hard_starts_) hard_starts_->remember_failures(last_, starts, protocol_.max_test_error);
   confirm_failed_ = 0;
+  const auto t0 = std::chrono::steady_clock::now();
   confirm(i, live);
+  confirm_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 // eval.confirm_sets: further fresh states (in the box of eval.confirm_x_init); the first set

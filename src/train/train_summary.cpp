@@ -36,7 +36,7 @@ nlohmann::json TrainSummary::to_json() const {
       {"copies", copies},
       {"curriculum", curriculum},
       {"reeval", sets},
-      {"time_s", {{"rollouts", rollout_s}, {"updates", update_s}, {"evaluations", eval_s}}},
+      {"time_s", {{"rollouts", rollout_s}, {"updates", update_s}, {"evaluations", eval_s}, {"confirmations", confirm_s}}},
   };
   if (!attempts.empty()) {
     nlohmann::json list = nlohmann::json::array();
@@ -71,6 +71,7 @@ TrainSummary TrainSummary::from_json(const nlohmann::json& j, const std::string&
     t.at("rollouts").get_to(s.rollout_s);
     t.at("updates").get_to(s.update_s);
     t.at("evaluations").get_to(s.eval_s);
+    s.confirm_s = t.value("confirmations", 0.0);  // summaries written before it was measured
     if (j.contains("attempts"))
       for (const auto& a : j.at("attempts"))
         s.attempts.push_back({a.at("seed").get<std::uint64_t>(), a.at("success").get<bool>(),

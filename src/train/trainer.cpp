@@ -221,6 +221,7 @@ class TrainingRun {
     out.rollout_s = rollout_s_;
     out.update_s = update_s_;
     out.eval_s = eval_s_;
+    out.confirm_s = gate_.confirm_seconds();
     write_file_atomic(run_dir_ + "/summary.json", out.to_json().dump(2) + "\n");
     printer_.finish(out, run_dir_);
     return out;

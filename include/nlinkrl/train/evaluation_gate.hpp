@@ -34,6 +34,7 @@ class EvaluationGate : public TrainingComponent {
   std::string describe() const;     // the start line's words for a trigger other than the paper's gate
   std::string result_text() const;  // " | eval PASS 50/50 ..." for the progress line
   void fill_row(ProgressRow& row, bool evaluated) const;  // the eval_* columns
+  double confirm_seconds() const { return confirm_s_; }   // this session's time in confirm()
 
   const char* name() const override { return "gate"; }
   // {"last_rollout", "last": {"tests", "passed", "failed", "pass", "stopped_early"}}
@@ -53,6 +54,7 @@ class EvaluationGate : public TrainingComponent {
   EvalResult last_;
   int last_rollout_ = 0;    // rollout of the last evaluation (0: none), for the trigger's spacing
   int confirm_failed_ = 0;  // 1-based confirmation set that failed the last evaluation; 0 none
+  double confirm_s_ = 0;
 };
 
 }  // namespace nlinkrl

@@ -34,6 +34,7 @@ struct TrainSummary {
   std::string curriculum;
   std::vector<ReevalSet> reeval;
   double rollout_s = 0, update_s = 0, eval_s = 0;  // this session's time, by phase
+  double confirm_s = 0;  // of eval_s: the confirmation sets and the hard-start pool
   // run.attempts > 1 (train/attempts.hpp): every training made, in order; the fields above
   // are then the last one's, with timesteps, wall_s, evaluations and the times summed.
   struct Attempt {
