@@ -9,15 +9,15 @@
 
 namespace nlinkrl {
 
-void ProgressLog::append(const ProgressRow& row) {
+void ProgressLog::append(const ProgressRow& row, bool durable) {
   rows_.push_back(row.csv());
-  save();
+  save(durable);
 }
 
-void ProgressLog::save() const {
+void ProgressLog::save(bool durable) const {
   std::string text = std::string(ProgressRow::header()) + "\n";
   for (const auto& r : rows_) text += r + "\n";
-  write_file_atomic(path_, text);
+  write_file_atomic(path_, text, durable ? Durability::kSynced : Durability::kRenamed);
 }
 
 void ProgressLog::restore(int rollouts) {

@@ -106,9 +106,10 @@ class TrainingRun {
       evaluated = evaluate(mean_reward);
       if (!counters_.success) losses = update();
     }
-    log_row(mean_reward, losses, evaluated, t_rollout);
-    if (counters_.rollouts % config_.checkpoint_every == 0 || counters_.success || counters_.timesteps >= budget_ ||
-        gave_up()) {
+    const bool checkpoint = counters_.rollouts % config_.checkpoint_every == 0 || counters_.success ||
+                            counters_.timesteps >= budget_ || gave_up();
+    log_row(mean_reward, losses, evaluated, t_rollout, checkpoint);
+    if (checkpoint) {
       counters_.wall_s = wall();
       checkpoints_.save(counters_, components(), exported_actor(), meta());
     }
@@ -137,7 +138,8 @@ class TrainingRun {
 
   // progress.csv's row and the progress line; the rate counts the rollout's steps over the
   // whole iteration, evaluation and update included.
-  void log_row(double mean_reward, const PpoLosses& losses, bool evaluated, Clock::time_point t_rollout) {
+  void log_row(double mean_reward, const PpoLosses& losses, bool evaluated, Clock::time_point t_rollout,
+               bool durable) {
     ProgressRow row;
     row.rollout = counters_.rollouts;
     row.timesteps = counters_.timesteps;
@@ -149,7 +151,7 @@ class TrainingRun {
     gate_.fill_row(row, evaluated);
     row.wall_s = wall();
     row.steps_per_s = config_.rollout_steps() * config_.copies / std::max(1e-9, seconds_since(t_rollout));
-    progress_.append(row);
+    progress_.append(row, durable);
     printer_.rollout(row, curriculum_ != nullptr, evaluated ? gate_.result_text() : std::string());
   }
 

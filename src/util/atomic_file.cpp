@@ -58,7 +58,8 @@ void write_through(const std::string& path, const std::string& content) {
 
 // The temporary file beside `target`: written, fsync'ed, renamed over it, then the directory
 // fsync'ed, so after a crash (or power loss) the target is either the old or the new file.
-void replace_atomically(const std::string& shown, const std::string& target, const std::string& content) {
+void replace_atomically(const std::string& shown, const std::string& target, const std::string& content,
+                        Durability durability) {
   const std::string tmp = temporary_path_for(target);
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw UserError(fmt::format("cannot write '{}': {}", shown, reason()));
@@ -69,13 +70,14 @@ void replace_atomically(const std::string& shown, const std::string& target, con
     throw UserError(fmt::format("{} '{}': {}", what, shown, why));
   };
   if (!write_all(fd, content)) fail("error while writing");
-  if (::fsync(fd) != 0) fail("error while writing");
+  if (durability == Durability::kSynced && ::fsync(fd) != 0) fail("error while writing");
   if (::close(fd) != 0) {
     const std::string why = reason();
     ::unlink(tmp.c_str());
     throw UserError(fmt::format("error while writing '{}': {}", shown, why));
   }
   rename_over(tmp, target);
+  if (durability != Durability::kSynced) return;
   const int dir = ::open(directory_of(target).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dir >= 0) {
     ::fsync(dir);  // best effort: some file systems refuse fsync on directories
@@ -120,7 +122,7 @@ int remove_stale_temporaries(const std::string& dir, const std::string& marker, 
   return removed;
 }
 
-void write_file_atomic(const std::string& path, const std::string& content) {
+void write_file_atomic(const std::string& path, const std::string& content, Durability durability) {
   struct stat st {};
   if (::lstat(path.c_str(), &st) == 0) {
     if (S_ISLNK(st.st_mode)) {
@@ -135,7 +137,7 @@ void write_file_atomic(const std::string& path, const std::string& content) {
         target[n] = '\0';
         std::string t(target);
         if (t.empty() || t[0] != '/') t = directory_of(path) + "/" + t;
-        replace_atomically(path, t, content);
+        replace_atomically(path, t, content, durability);
         return;
       }
       struct stat target_st {};
@@ -144,7 +146,7 @@ void write_file_atomic(const std::string& path, const std::string& content) {
         write_through(resolved, content);
         return;
       }
-      replace_atomically(path, resolved, content);
+      replace_atomically(path, resolved, content, durability);
       return;
     }
     if (S_ISDIR(st.st_mode)) throw UserError(fmt::format("cannot write '{}': it is a directory", path));
@@ -153,7 +155,7 @@ void write_file_atomic(const std::string& path, const std::string& content) {
       return;
     }
   }
-  replace_atomically(path, path, content);
+  replace_atomically(path, path, content, durability);
 }
 
 void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& fill) {

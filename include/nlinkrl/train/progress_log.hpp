@@ -12,12 +12,15 @@ namespace nlinkrl {
 class ProgressLog {
  public:
   explicit ProgressLog(std::string path) : path_(std::move(path)) {}
-  void append(const ProgressRow& row);  // and writes the file
+  // Appends the row and rewrites the file: fsync'ed when `durable` (before each checkpoint, so
+  // that a checkpoint never has fewer rows on disk than rollouts), else only renamed (an fsync
+  // per rollout cost 7 % of a 3-link training).
+  void append(const ProgressRow& row, bool durable);
   // The file's first `rollouts` rows; UserError if it has fewer (the run folder is damaged).
   void restore(int rollouts);
 
  private:
-  void save() const;
+  void save(bool durable) const;
   std::string path_;
   std::vector<std::string> rows_;
 };

@@ -11,7 +11,13 @@
 
 namespace nlinkrl {
 
-void write_file_atomic(const std::string& path, const std::string& content);
+// kSynced (files for later use): fsync'ed before and after the rename. kRenamed (a log rewritten
+// often, made durable by a later synced write): renamed only, so a killed process still never
+// leaves a torn file, but after a power loss the file may be an older version.
+enum class Durability { kSynced, kRenamed };
+
+void write_file_atomic(const std::string& path, const std::string& content,
+                       Durability durability = Durability::kSynced);
 // The same, for writers that stream (the callback fills an in-memory stream first).
 void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& fill);
 // Temporary name beside `path` for writers that produce the file themselves (then rename).
