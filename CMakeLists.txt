@@ -237,7 +237,13 @@ get_target_property(NLINKRL_TEST_LIBS nlinkrl_test_objects LINK_LIBRARIES)
 target_link_libraries(nlinkrl_tests PRIVATE ${NLINKRL_TEST_LIBS})
 add_dependencies(nlinkrl_tests nlinkrl)
 include(Catch)
-catch_discover_tests(nlinkrl_tests)
+# A filter that matches no test is a success for Catch2 ("No tests ran"): never for ctest.
+catch_discover_tests(nlinkrl_tests PROPERTIES FAIL_REGULAR_EXPRESSION "No tests ran")
+# ... and no test name holds ';', where CMake's lists would cut it (then nothing would run).
+add_test(NAME test_names COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/check_test_names.py)
+add_test(NAME test_names_catches_one COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/check_test_names.py
+         --root ${CMAKE_SOURCE_DIR}/tests/fixtures/test_name_semicolon)
+set_tests_properties(test_names_catches_one PROPERTIES WILL_FAIL TRUE)
 
 # No include runs back up the layer order util <- env <- ... <- cli (docs/architecture.md).
 add_test(NAME layers COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/check_layers.py)

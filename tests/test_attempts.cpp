@@ -53,7 +53,7 @@ TEST_CASE("attempt seeds: the first is the run's seed, the others distinct from 
   CHECK(seen.size() == n);
 }
 
-TEST_CASE("run.attempts: each failed training starts over from a fresh seed; totals and policy are the run's",
+TEST_CASE("run.attempts: each failed training starts over from a fresh seed, totals and policy are the run's",
           "[attempts][train]") {
   use_threads(1);
   const std::string dir = attempts_fresh_dir("three");

@@ -361,7 +361,7 @@ TEST_CASE("train --resume of a run from before the choice continues with 'state'
   CHECK_THAT(read_text(dir + "/config.toml"), Catch::Contains("\ntest_error = 'state'"));
 }
 
-TEST_CASE("an unknown command is named, with the nearest one; --version says what was built", "[cli][errors]") {
+TEST_CASE("an unknown command is named, with the nearest one, --version says what was built", "[cli][errors]") {
   const auto typo = run("trian --links 1");
   CHECK(typo.code == 2);
   CHECK(lines(typo.out) == 1);

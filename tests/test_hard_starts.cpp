@@ -62,7 +62,7 @@ bool is_test_start_row(const std::vector<double>& pool, std::size_t at, int D, c
 
 }  // namespace
 
-TEST_CASE("run.hard_starts: the pool holds failed tests' starts, never a fresh set's; the run changes after "
+TEST_CASE("run.hard_starts: the pool holds failed tests' starts, never a fresh set's, the run changes after "
           "its first failed evaluation",
           "[hard_starts][train]") {
   use_threads(1);

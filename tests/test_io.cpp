@@ -83,7 +83,7 @@ TEST_CASE("a saved and reloaded controller gives identical forces", "[io][policy
   }
 }
 
-TEST_CASE("policy metadata: friction law, integrator and time limit; version 1 files read as the defaults", "[io][policy]") {
+TEST_CASE("policy metadata: friction law, integrator and time limit, version 1 files read as the defaults", "[io][policy]") {
   ModelOptions o;
   o.friction = 0.01;
   o.friction_law = "linear";

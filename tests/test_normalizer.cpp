@@ -256,7 +256,7 @@ TEST_CASE("the exported policy folds the normaliser in: module on raw states = t
   CHECK_THAT(why, Catch::Contains("obs_normalization.clip"));
 }
 
-TEST_CASE("normalised training: stopped and resumed equals uninterrupted; evaluation does not count observations",
+TEST_CASE("normalised training: stopped and resumed equals uninterrupted, evaluation does not count observations",
           "[normalizer][resume][train]") {
   use_threads(1);
   TrainConfig c = TrainConfig::defaults(1);
@@ -363,7 +363,7 @@ TEST_CASE("evaluation triggers: the paper's gate and every k rollouts above lamb
   CHECK_THROWS_WITH(c.eval.trigger = "sometimes", Catch::Contains("must be gate, every or last-step"));
 }
 
-TEST_CASE("config layers: preset, then config file, then flags; unknown presets are one line", "[config][preset]") {
+TEST_CASE("config layers: preset, then config file, then flags, unknown presets are one line", "[config][preset]") {
   const std::string dir = test::fresh_dir("norm", "layers", true);
   std::filesystem::create_directories(dir + "/presets");
   std::ofstream(dir + "/presets/mine.toml") << "[ppo]\nlearning_rate = 0.001\ngamma = 0.98\nnormalize_obs = true\n"
@@ -426,7 +426,7 @@ TEST_CASE("run.train_x_init widens the training resets, not the tests", "[config
   CHECK(TrainConfig::from_toml_file(dir + "/wide/config.toml").train_x_init == 0.6);  // recorded in the run
 }
 
-TEST_CASE("presets: paper is the default bit for bit; robust selects its values by --links", "[config][preset][train]") {
+TEST_CASE("presets: paper is the default bit for bit, robust selects its values by --links", "[config][preset][train]") {
   for (const int links : {1, 3}) {
     const TrainConfig p = config_from_layers(preset_layers("paper", links), links);
     CHECK(p.to_toml() == TrainConfig::defaults(links).to_toml());

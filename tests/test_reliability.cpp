@@ -157,7 +157,7 @@ TEST_CASE("a training whose loss or weights become non-finite stops with one lin
                     Catch::Contains("the network parameters are not finite"));
 }
 
-TEST_CASE("flags that conflict with a resumed run are refused; the budget may grow", "[reliability][resume]") {
+TEST_CASE("flags that conflict with a resumed run are refused, the budget may grow", "[reliability][resume]") {
   const std::string dir = nlinkrl::test::fresh_dir("rel", "resume-flags", false);
   REQUIRE(run_cli("train --max-steps 1280 --quiet --out " + dir).code == 0);
   const std::string config = read_text(dir + "/config.toml");
@@ -173,7 +173,7 @@ TEST_CASE("flags that conflict with a resumed run are refused; the budget may gr
   CHECK(nlinkrl::TrainConfig::from_toml_file(dir + "/config.toml").max_steps == 2560);
 }
 
-TEST_CASE("an unusable newest checkpoint is named and the next one used; the result is the uninterrupted run's",
+TEST_CASE("an unusable newest checkpoint is named and the next one used, the result is the uninterrupted run's",
           "[reliability][resume]") {
   const std::string base = nlinkrl::test::fresh_dir("rel", "resume-fallback", true);
   std::ofstream(base + "/every.toml") << "[run]\ncheckpoint_every = 1\nkeep_checkpoints = 3\n";
@@ -285,7 +285,7 @@ TEST_CASE("a full disk gives one line and no torn files", "[reliability][disk]")
   CHECK_FALSE(fs::exists(dir + "/lqr.pt"));
 }
 
-TEST_CASE("one folder, one sweep; merge never writes into its input", "[reliability][sweep]") {
+TEST_CASE("one folder, one sweep, merge never writes into its input", "[reliability][sweep]") {
   const std::string dir = nlinkrl::test::fresh_dir("rel", "sweeplock", true);
   std::ofstream(dir + "/spec.toml") << "[sweep]\ncases = 1\n[fixed.run]\nmax_steps = 1280\n";
   fs::create_directories(dir + "/out");
@@ -338,7 +338,7 @@ TEST_CASE("policy files with truncated records or mistyped metadata are refused 
   check_one_line_error("eval " + dir + "/array.pt", "meta.json is not a JSON object");
 }
 
-TEST_CASE("error lines escape raw bytes; write errors give the system's reason", "[reliability][messages]") {
+TEST_CASE("error lines escape raw bytes, write errors give the system's reason", "[reliability][messages]") {
   const auto r = run_cli("train --config \"$(printf 'bad\\001\\377.toml')\"");
   INFO(r.out);
   CHECK(r.code == 2);

@@ -111,7 +111,7 @@ TEST_CASE("regression corpus: results.csv", "[reliability][results][corpus]") {
   CHECK(n >= 20);
 }
 
-TEST_CASE("flags that do not apply are refused, not ignored; a bad decay function name even without a curriculum",
+TEST_CASE("flags that do not apply are refused, not ignored, a bad decay function name even without a curriculum",
           "[reliability][flags][not-apply]") {
   const std::string dir = nlinkrl::test::fresh_dir("rel", "flags", true);
   const std::string p = std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt";
@@ -125,10 +125,10 @@ TEST_CASE("flags that do not apply are refused, not ignored; a bad decay functio
   check_one_line_error("zone " + p + " --no-plot --plot-script x.py", "--plot-script excludes --no-plot");
   CHECK_FALSE(fs::exists(gif));
   rows_write(dir + "/cl.toml", "[curriculum]\nfunction = 'nosuch'\n[run]\nmax_steps = 1280\n");
-  check_one_line_error("train --config " + dir + "/cl.toml --out " + dir + "/r", "decay function 'nosuch' is not one of");
+  check_one_line_error("train --config " + dir + "/cl.toml --out " + dir + "/r", "curriculum.function must be linear, exponential, quadratic, sqrt or discrete, got 'nosuch'");
   CHECK_FALSE(fs::exists(dir + "/r/policy.pt"));
   rows_write(dir + "/s.toml", "[sweep]\ncases = 1\n[[axis]]\nkey = 'curriculum.function'\nvalues = ['linear', 'nosuch']\n");
-  check_one_line_error("sweep " + dir + "/s.toml --dry-run --out " + dir + "/s", "(cell 1): decay function 'nosuch'");
+  check_one_line_error("sweep " + dir + "/s.toml --dry-run --out " + dir + "/s", "(cell 1): curriculum.function must be linear");
   // Where they apply, the same flags still work.
   CHECK(run_cli("animate " + p + " --out " + gif + " --layout overlay --compare " + lqr + short_gif).code == 0);
   CHECK(fs::exists(gif));

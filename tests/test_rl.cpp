@@ -154,7 +154,7 @@ TEST_CASE("analytic PPO gradients equal LibTorch autograd's", "[rl][ppo]") {
   }
 }
 
-TEST_CASE("actor-critic: Eigen inference equals the LibTorch path; Gaussian log-prob", "[rl][policy]") {
+TEST_CASE("actor-critic: Eigen inference equals the LibTorch path, Gaussian log-prob", "[rl][policy]") {
   ActorCritic ac(4, 64, false, -0.3, 7);
   torch::manual_seed(1);
   const auto obs = torch::randn({5, 4}) * 0.1;

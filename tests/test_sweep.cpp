@@ -285,7 +285,7 @@ TEST_CASE("a sweep runs every cell once, resumes by skipping, and matches single
   fs::remove_all(dir);
 }
 
-TEST_CASE("shard outputs merge to the whole grid; gaps and duplicates are reported", "[sweep][run]") {
+TEST_CASE("shard outputs merge to the whole grid, gaps and duplicates are reported", "[sweep][run]") {
   const auto spec = SweepSpec::from_string(kTinySpec, "tiny.toml");
   const auto base = temp_dir("merge");
   std::vector<std::string> dirs;
