@@ -117,7 +117,6 @@ configure_file(cmake/build_info.hpp.in ${CMAKE_BINARY_DIR}/generated/nlinkrl/bui
 # Parts without LibTorch: util, env, curriculum, eval, config.
 file(GLOB_RECURSE NLINKRL_CORE_SOURCES CONFIGURE_DEPENDS
   src/util/*.cpp src/env/*.cpp src/curriculum/*.cpp src/eval/*.cpp src/config/*.cpp)
-list(REMOVE_ITEM NLINKRL_CORE_SOURCES ${CMAKE_SOURCE_DIR}/src/util/threads.cpp)
 add_library(nlinkrl_core STATIC ${NLINKRL_CORE_SOURCES})
 # The layers' tanh loop vectorises only if its select may evaluate both sides; that changes no
 # value (it is not -ffast-math: no reassociation, no contraction). The kernels start on 64-byte
@@ -154,27 +153,44 @@ target_compile_options(nlinkrl_core PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl_core PUBLIC Eigen3::Eigen fmt::fmt tomlplusplus::tomlplusplus
   nlohmann_json::nlohmann_json)
 
-# Parts on LibTorch: io (policy files, checkpoints), rl, train, and the thread setting.
-file(GLOB_RECURSE NLINKRL_TORCH_SOURCES CONFIGURE_DEPENDS src/io/*.cpp src/rl/*.cpp src/train/*.cpp)
-add_library(nlinkrl_torch STATIC ${NLINKRL_TORCH_SOURCES} src/util/threads.cpp)
-target_include_directories(nlinkrl_torch PUBLIC include)
-target_compile_options(nlinkrl_torch PRIVATE ${NLINKRL_WARNINGS})
-target_link_libraries(nlinkrl_torch PUBLIC nlinkrl_core ${TORCH_LIBRARIES})
+# io (policy files, checkpoints), rl, train: no LibTorch either. The native policy reader
+# inflates TorchScript's compressed code record with zlib; the plugin is opened with dlopen.
+find_package(ZLIB REQUIRED)
+find_package(Threads REQUIRED)
+file(GLOB_RECURSE NLINKRL_LIB_SOURCES CONFIGURE_DEPENDS src/io/*.cpp src/rl/*.cpp src/train/*.cpp)
+add_library(nlinkrl_lib STATIC ${NLINKRL_LIB_SOURCES})
+target_include_directories(nlinkrl_lib PUBLIC include)
+target_compile_options(nlinkrl_lib PRIVATE ${NLINKRL_WARNINGS})
+target_link_libraries(nlinkrl_lib PUBLIC nlinkrl_core ZLIB::ZLIB Threads::Threads ${CMAKE_DL_LIBS})
+nlinkrl_unity(nlinkrl_lib 6)
+
+# Everything that includes LibTorch (src/torch/: TorchScript modules and files, the autograd
+# backend, the fast path's check against the module) is the plugin libnlinkrl_torch.so, which
+# the executable and the Python module open with dlopen on first use (io/torch_plugin.hpp): a
+# process that needs no LibTorch never loads it. The tests link the same code statically.
+file(GLOB NLINKRL_TORCH_SOURCES CONFIGURE_DEPENDS src/torch/*.cpp)
+list(REMOVE_ITEM NLINKRL_TORCH_SOURCES ${CMAKE_SOURCE_DIR}/src/torch/plugin.cpp)
+add_library(nlinkrl_torch_impl STATIC ${NLINKRL_TORCH_SOURCES})
+target_compile_options(nlinkrl_torch_impl PRIVATE ${NLINKRL_WARNINGS})
+target_link_libraries(nlinkrl_torch_impl PUBLIC nlinkrl_lib ${TORCH_LIBRARIES})
 # Only what the code uses (TorchScript modules, tensors, autograd, the Adam of test_rl.cpp):
 # <torch/torch.h> would add torch::nn and the data loaders, +3 s in every file that loads it.
-target_precompile_headers(nlinkrl_torch PRIVATE <torch/script.h> <torch/optim/adam.h> <torch/utils.h>)
-nlinkrl_unity(nlinkrl_torch 6)
-# rl's rollout buffer and normalisers need no LibTorch header.
-set(NLINKRL_LIB_TORCH actor_controller actor_critic actor_export ppo  # rl
-    checkpoint_manager lqr_policy opened_policy policy_controller policy_file  # io
-    trainer progress_row)  # train
-nlinkrl_skip_pch("${NLINKRL_TORCH_SOURCES}" "${NLINKRL_LIB_TORCH}")
+target_precompile_headers(nlinkrl_torch_impl PRIVATE <torch/script.h> <torch/optim/adam.h> <torch/utils.h>)
+nlinkrl_unity(nlinkrl_torch_impl 6)
+add_library(nlinkrl_torch_plugin SHARED src/torch/plugin.cpp)
+set_target_properties(nlinkrl_torch_plugin PROPERTIES OUTPUT_NAME nlinkrl_torch LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}
+  CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+target_compile_options(nlinkrl_torch_plugin PRIVATE ${NLINKRL_WARNINGS})
+# Its copies of nlinkrl's libraries stay private: only the entry point is exported.
+target_link_libraries(nlinkrl_torch_plugin PRIVATE nlinkrl_torch_impl)
+target_link_options(nlinkrl_torch_plugin PRIVATE -Wl,--exclude-libs,ALL -Wl,--no-undefined)
+target_precompile_headers(nlinkrl_torch_plugin REUSE_FROM nlinkrl_torch_impl)
 
 # The sweep runs trainings (train()) but includes no LibTorch header.
 file(GLOB_RECURSE NLINKRL_SWEEP_SOURCES CONFIGURE_DEPENDS src/sweep/*.cpp)
 add_library(nlinkrl_sweep STATIC ${NLINKRL_SWEEP_SOURCES})
 target_compile_options(nlinkrl_sweep PRIVATE ${NLINKRL_WARNINGS})
-target_link_libraries(nlinkrl_sweep PUBLIC nlinkrl_torch)
+target_link_libraries(nlinkrl_sweep PUBLIC nlinkrl_lib)
 nlinkrl_unity(nlinkrl_sweep 8)
 
 
@@ -185,17 +201,15 @@ add_custom_target(nlinkrl_git_commit
   BYPRODUCTS ${CMAKE_BINARY_DIR}/git_commit.cpp)
 
 file(GLOB_RECURSE NLINKRL_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
-set(NLINKRL_CLI_TORCH animate bench_ppo eval export lqr policy_options robustness zone)
-nlinkrl_skip_pch("${NLINKRL_CLI_SOURCES}" "${NLINKRL_CLI_TORCH}")
 add_executable(nlinkrl ${NLINKRL_CLI_SOURCES} ${CMAKE_BINARY_DIR}/git_commit.cpp)
-add_dependencies(nlinkrl nlinkrl_git_commit)
+# The plugin it opens on first use (beside it in the build folder).
+add_dependencies(nlinkrl nlinkrl_git_commit nlinkrl_torch_plugin)
 # Regenerated when the commit changes: compiled on its own, so that recompiles one line.
 set_source_files_properties(${CMAKE_BINARY_DIR}/git_commit.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON
   SKIP_UNITY_BUILD_INCLUSION ON)
 nlinkrl_unity(nlinkrl 8)
 target_compile_options(nlinkrl PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl PRIVATE nlinkrl_sweep CLI11::CLI11 benchmark::benchmark)
-target_precompile_headers(nlinkrl REUSE_FROM nlinkrl_torch)
 if(MUJOCO_LIBRARY AND MUJOCO_INCLUDE_DIR)
   target_link_libraries(nlinkrl PRIVATE ${MUJOCO_LIBRARY})
   target_include_directories(nlinkrl PRIVATE ${MUJOCO_INCLUDE_DIR})
@@ -215,10 +229,10 @@ add_library(nlinkrl_test_objects OBJECT ${NLINKRL_TEST_SOURCES})
 # compiles in half the time (and, having its own options, on its own).
 set_source_files_properties(tests/main.cpp PROPERTIES COMPILE_OPTIONS -O0 SKIP_PRECOMPILE_HEADERS ON)
 target_compile_options(nlinkrl_test_objects PRIVATE ${NLINKRL_WARNINGS})
-target_link_libraries(nlinkrl_test_objects PUBLIC nlinkrl_sweep Catch2::Catch2)
+target_link_libraries(nlinkrl_test_objects PUBLIC nlinkrl_sweep nlinkrl_torch_impl Catch2::Catch2)
 # src/ for the headers private to a part that its tests check (e.g. rl/ppo_loss.hpp).
 target_include_directories(nlinkrl_test_objects PRIVATE ${CMAKE_SOURCE_DIR}/src)
-target_precompile_headers(nlinkrl_test_objects REUSE_FROM nlinkrl_torch)
+target_precompile_headers(nlinkrl_test_objects REUSE_FROM nlinkrl_torch_impl)
 nlinkrl_unity(nlinkrl_test_objects 7)
 target_compile_definitions(nlinkrl_test_objects PRIVATE
   NLINKRL_SOURCE_DIR="${CMAKE_SOURCE_DIR}" NLINKRL_BINARY="$<TARGET_FILE:nlinkrl>")
@@ -295,7 +309,8 @@ if(Python_FOUND AND pybind11_FOUND)
   pybind11_add_module(nlinkrl_python MODULE NO_EXTRAS ${NLINKRL_PYTHON_SOURCES})
   set_target_properties(nlinkrl_python PROPERTIES OUTPUT_NAME _nlinkrl LIBRARY_OUTPUT_DIRECTORY ${NLINKRL_PYTHON_DIR})
   target_compile_options(nlinkrl_python PRIVATE ${NLINKRL_WARNINGS})
-  target_link_libraries(nlinkrl_python PRIVATE nlinkrl_torch)
+  target_link_libraries(nlinkrl_python PRIVATE nlinkrl_lib)
+  add_dependencies(nlinkrl_python nlinkrl_torch_plugin)
   nlinkrl_unity(nlinkrl_python 8)
   # The package's Python part (and its stubs and py.typed) beside the native module.
   file(GLOB NLINKRL_PYTHON_FILES CONFIGURE_DEPENDS RELATIVE ${CMAKE_SOURCE_DIR}/src/python/nlinkrl

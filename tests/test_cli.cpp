@@ -13,6 +13,9 @@
 #include <sys/wait.h>
 
 #include <catch2/catch.hpp>
+
+#include "nlinkrl/torch/actor_tensors.hpp"
+#include "nlinkrl/torch/script_policy.hpp"
 #include <nlohmann/json.hpp>
 
 #include "nlinkrl/io/policy_file.hpp"
@@ -194,11 +197,11 @@ TEST_CASE("eval and zone judge by the policy's recorded criterion, and --test-er
   // A copy of models/ppo_3link.pt that records nothing, as files from before the choice; and
   // copies that record each. (On 400 steps its tests have not settled and the rates dominate
   // the full-state norm.)
-  nlinkrl::LoadedPolicy p = nlinkrl::load_policy(std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_3link.pt");
+  nlinkrl::ScriptPolicy p = nlinkrl::load_script_policy(std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_3link.pt");
   p.meta.erase("test_error");
   const std::string none = dir + "/none.pt";
   nlinkrl::save_policy(none, p.module, p.meta);
-  REQUIRE_FALSE(nlinkrl::test_error_from_meta(nlinkrl::load_policy(none).meta).has_value());
+  REQUIRE_FALSE(nlinkrl::test_error_from_meta(nlinkrl::load_script_policy(none).meta).has_value());
   for (TestError c : {TestError::kState, TestError::kPositions}) {
     nlinkrl::record_test_error(p.meta, c);
     nlinkrl::save_policy(dir + "/" + nlinkrl::test_error_name(c) + ".pt", p.module, p.meta);
@@ -254,8 +257,8 @@ TEST_CASE("eval and zone judge by the policy's recorded criterion, and --test-er
   // lqr records the paper's criterion, or the flag's.
   REQUIRE(run("lqr --links 1 --out " + dir + "/lqr.pt").code == 0);
   REQUIRE(run("lqr --links 1 --test-error state --out " + dir + "/lqr_state.pt").code == 0);
-  CHECK(nlinkrl::test_error_from_meta(nlinkrl::load_policy(dir + "/lqr.pt").meta) == TestError::kPositions);
-  CHECK(nlinkrl::test_error_from_meta(nlinkrl::load_policy(dir + "/lqr_state.pt").meta) == TestError::kState);
+  CHECK(nlinkrl::test_error_from_meta(nlinkrl::load_script_policy(dir + "/lqr.pt").meta) == TestError::kPositions);
+  CHECK(nlinkrl::test_error_from_meta(nlinkrl::load_script_policy(dir + "/lqr_state.pt").meta) == TestError::kState);
 }
 
 // lqr --config: the reference controller for a task row of a config file (the 4-link row of
@@ -326,7 +329,7 @@ TEST_CASE("lqr --config designs for the config's model and task row", "[cli][lqr
   for (const auto& [file, links, force] : {std::tuple{"two.pt", 2, 30.0}, std::tuple{"one.pt", 1, 30.0},
                                            std::tuple{"plain.pt", 2, 40.0}}) {
     INFO(file);
-    nlinkrl::LoadedPolicy p = nlinkrl::load_policy(dir + "/" + file);
+    nlinkrl::ScriptPolicy p = nlinkrl::load_script_policy(dir + "/" + file);
     CHECK(p.meta.at("links") == links);
     CHECK(p.meta.at("task").at("force_max") == force);
     CHECK(p.meta.at("task").at("x_init") == (force == 30.0 ? 0.01 : 0.05));

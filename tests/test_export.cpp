@@ -15,6 +15,9 @@
 #include <vector>
 
 #include <catch2/catch.hpp>
+
+#include "nlinkrl/torch/actor_tensors.hpp"
+#include "nlinkrl/torch/script_policy.hpp"
 #include <fmt/format.h>
 
 #include "cli_run.hpp"
@@ -116,7 +119,7 @@ std::vector<ExportCase> export_test_cases(const std::string& dir) {
     ActorCritic discrete(model.state_dim(), 64, true, 0.0, 5);
     {  // logits of order one, so that both actions occur
       torch::NoGradGuard g;
-      discrete.weight(discrete.actor_layers().back()).mul_(100.0f);
+      weight_view(discrete, discrete.actor_layers().back()).mul_(100.0f);
     }
     save_policy(dir + "/discrete.pt", actor_module(discrete, fmax), policy_meta(model, "ppo", "discrete"));
     cases.push_back({"discrete 2-link", dir + "/discrete.pt"});
@@ -126,7 +129,7 @@ std::vector<ExportCase> export_test_cases(const std::string& dir) {
     ActorCritic relu(model.state_dim(), shape, false, 0.0, 6);
     {
       torch::NoGradGuard g;
-      relu.weight(relu.actor_layers().back()).mul_(100.0f);
+      weight_view(relu, relu.actor_layers().back()).mul_(100.0f);
     }
     auto meta = policy_meta(model, "ppo", "continuous");
     record_network(meta, shape);
@@ -143,7 +146,7 @@ TEST_CASE("export --format c: the header compiles and gives the fast path's forc
   const std::string dir = test::fresh_dir("export", "c", true);
   for (const ExportCase& c : export_test_cases(dir)) {
     INFO(c.name);
-    const LoadedPolicy loaded = load_policy(c.path);
+    const ScriptPolicy loaded = load_script_policy(c.path);
     std::string why;
     const auto fast = extract_mlp(loaded, &why);
     INFO(why);
@@ -257,7 +260,7 @@ TEST_CASE("export --format onnx: the graph gives the fast path's forces", "[expo
   const std::string dir = test::fresh_dir("export", "onnx", true);
   for (const ExportCase& c : export_test_cases(dir)) {
     INFO(c.name);
-    const LoadedPolicy loaded = load_policy(c.path);
+    const ScriptPolicy loaded = load_script_policy(c.path);
     const auto fast = extract_mlp(loaded);
     REQUIRE(fast != nullptr);
     const double fmax = model_from_meta(loaded.meta).task().force_max;
@@ -290,7 +293,7 @@ TEST_CASE("export --format onnx: the graph gives the fast path's forces", "[expo
   }
   // The checker must be able to fail: the same graph against forces off by 1e-3 f_cart.
   const std::string work = dir + "/ppo_2link";
-  const LoadedPolicy loaded = load_policy(std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_2link.pt");
+  const ScriptPolicy loaded = load_script_policy(std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_2link.pt");
   const auto fast = extract_mlp(loaded);
   REQUIRE(fast != nullptr);
   const Eigen::MatrixXd states = export_test_states(50, fast->inputs(), 38);

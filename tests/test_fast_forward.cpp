@@ -8,6 +8,9 @@
 
 #include <catch2/catch.hpp>
 
+#include "nlinkrl/torch/actor_tensors.hpp"
+#include "nlinkrl/torch/script_policy.hpp"
+
 #include "nlinkrl/config/train_config.hpp"
 #include "nlinkrl/eval/stability_zone.hpp"
 #include "nlinkrl/io/policy_controller.hpp"
@@ -69,7 +72,7 @@ TEST_CASE("the fast forward equals the TorchScript forward within float rounding
   use_threads(1);
   for (const std::string name : {"ppo_1link.pt", "ppo_2link.pt", "ppo_3link.pt"}) {
     INFO(name);
-    const LoadedPolicy p = load_policy(model_path(name));
+    const ScriptPolicy p = load_script_policy(model_path(name));
     const int dim = model_from_meta(p.meta).state_dim();
     std::string why;
     auto fast = extract_mlp(p, &why);
@@ -100,7 +103,7 @@ TEST_CASE("the fast forward equals the TorchScript forward within float rounding
   }
   for (const std::string name : {"lqr_1link.pt", "lqr_2link.pt", "lqr_3link.pt"}) {
     INFO(name);
-    const LoadedPolicy p = load_policy(model_path(name));
+    const ScriptPolicy p = load_script_policy(model_path(name));
     const int dim = model_from_meta(p.meta).state_dim();
     auto fast = extract_mlp(p);
     REQUIRE(fast != nullptr);
@@ -121,7 +124,7 @@ TEST_CASE("the fast forward equals the TorchScript forward within float rounding
 
 TEST_CASE("a module that is not what its metadata says takes the TorchScript path", "[zone][fast]") {
   use_threads(1);
-  LoadedPolicy p = load_policy(model_path("ppo_1link.pt"));
+  ScriptPolicy p = load_script_policy(model_path("ppo_1link.pt"));
   // Same parameters and metadata, a different forward (no clamp, double the force).
   torch::jit::Module other("NlinkrlActor");
   for (const char* name : {"w0", "b0", "w1", "b1", "w2", "b2"})
@@ -139,16 +142,16 @@ TEST_CASE("a module that is not what its metadata says takes the TorchScript pat
   const PolicyController pc = make_policy_controller(p, ForwardPath::kFast);
   CHECK(pc.path == ForwardPath::kTorchScript);
   // Unknown kinds are not guessed at either.
-  LoadedPolicy q = load_policy(model_path("ppo_1link.pt"));
+  ScriptPolicy q = load_script_policy(model_path("ppo_1link.pt"));
   q.meta["kind"] = "other";
   CHECK(make_policy_controller(q, ForwardPath::kFast).path == ForwardPath::kTorchScript);
-  CHECK(make_policy_controller(load_policy(model_path("ppo_1link.pt")), ForwardPath::kFast).path ==
+  CHECK(make_policy_controller(load_script_policy(model_path("ppo_1link.pt")), ForwardPath::kFast).path ==
         ForwardPath::kFast);
 }
 
 TEST_CASE("zone fractions are the same on the fast and the TorchScript path", "[zone][fast]") {
   use_threads(1);
-  const LoadedPolicy p = load_policy(model_path("ppo_2link.pt"));
+  const ScriptPolicy p = load_script_policy(model_path("ppo_2link.pt"));
   const PendulumModel model = model_from_meta(p.meta);
   ZoneSpec spec;
   spec.axis[0] = {"phi1", state_index(model, "phi1"), -0.3, 0.3, 4};
@@ -178,7 +181,7 @@ TEST_CASE("zone fractions are the same on the fast and the TorchScript path", "[
 TEST_CASE("forward speed of the fast and the TorchScript path", "[.forward-speed]") {
   use_threads(1);
   for (const std::string name : {"ppo_2link.pt", "lqr_2link.pt"}) {
-    const LoadedPolicy p = load_policy(model_path(name));
+    const ScriptPolicy p = load_script_policy(model_path(name));
     const Eigen::MatrixXd s = random_states(4096, model_from_meta(p.meta).state_dim(), 5);
     for (ForwardPath path : {ForwardPath::kFast, ForwardPath::kTorchScript}) {
       auto pc = make_policy_controller(p, path);
@@ -225,8 +228,8 @@ TEST_CASE("a non-default network exports and fast-forwards: module, fast path an
         const float q10 = a[a.size() / 10], q90 = a[a.size() * 9 / 10], k = 3.0f / (q90 - q10);
         torch::NoGradGuard g;
         const auto& last = policy.actor_layers().back();
-        policy.weight(last).mul_(k);
-        policy.bias(last).sub_(0.5f * (q10 + q90)).mul_(k);
+        weight_view(policy, last).mul_(k);
+        bias_view(policy, last).sub_(0.5f * (q10 + q90)).mul_(k);
       }
       auto meta = policy_meta(model, "ppo", "continuous");
       if (normalized) record_obs_normalization(meta);
@@ -236,7 +239,7 @@ TEST_CASE("a non-default network exports and fast-forwards: module, fast path an
       const std::string path = dir + "/net.pt";
       save_policy(path, actor_module(policy, fmax, used), meta);
 
-      const LoadedPolicy loaded = load_policy(path);
+      const ScriptPolicy loaded = load_script_policy(path);
       std::string why;
       auto fast = extract_mlp(loaded, &why);
       INFO(why);
@@ -267,7 +270,7 @@ TEST_CASE("a non-default network exports and fast-forwards: module, fast path an
 
       // The same module with a metadata that names the other activation computes other forces:
       // the probe sees it and the file runs through TorchScript.
-      LoadedPolicy wrong = loaded;
+      ScriptPolicy wrong = loaded;
       wrong.meta["network"]["activation"] = shape.activation == Activation::kRelu ? "tanh" : "relu";
       CHECK(extract_mlp(wrong, &why) == nullptr);
       CHECK_THAT(why, Catch::Contains("probe"));

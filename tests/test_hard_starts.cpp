@@ -7,6 +7,9 @@
 #include <fstream>
 
 #include <catch2/catch.hpp>
+
+#include "nlinkrl/torch/actor_tensors.hpp"
+#include "nlinkrl/torch/script_policy.hpp"
 #include <nlohmann/json.hpp>
 
 #include "nlinkrl/env/pendulum_model.hpp"
@@ -142,7 +145,7 @@ TEST_CASE("eval.confirm_hard_starts: a pass stops the run only if it also holds 
   // Judged apart from the trainer: a policy file on the pool of its run's last checkpoint.
   const auto passes_pool = [](const std::string& run) {
     const auto pool = last_hard_resume_state(run).at("hard_starts").at("pool").get<std::vector<double>>();
-    const auto loaded = load_policy(run + "/policy.pt");
+    const auto loaded = load_script_policy(run + "/policy.pt");
     TorchScriptController controller(loaded.module);
     const PendulumModel model = model_from_meta(loaded.meta);
     const int D = model.state_dim();
@@ -185,7 +188,7 @@ TEST_CASE("eval.confirm_x_init: the confirmation sets draw from their own box, a
   REQUIRE(plain.success);
   const int passed_at = plain.evaluations - 1;
 
-  const auto loaded = load_policy(plain_dir + "/policy.pt");
+  const auto loaded = load_script_policy(plain_dir + "/policy.pt");
   TorchScriptController controller(loaded.module);
   const PendulumModel model = model_from_meta(loaded.meta);
   const EvalProtocol narrow = EvalProtocol::of(model);

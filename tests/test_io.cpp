@@ -6,6 +6,9 @@
 
 #include <catch2/catch.hpp>
 
+#include "nlinkrl/torch/actor_tensors.hpp"
+#include "nlinkrl/torch/script_policy.hpp"
+
 #include "nlinkrl/config/train_config.hpp"
 #include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/io/policy_file.hpp"
@@ -49,7 +52,7 @@ SavedPolicy save_one(const std::string& dir, int links, bool discrete = false) {
   ActorCritic policy(model.state_dim(), 64, discrete, 0.0, 3);
   {  // make the output layer matter (orthogonal init scales it by 0.01)
     torch::NoGradGuard g;
-    policy.weight(policy.actor_layers()[2]).mul_(100);
+    weight_view(policy, policy.actor_layers()[2]).mul_(100);
   }
   const std::string path = dir + "/policy.pt";
   save_policy(path, actor_module(policy, model.task().force_max),
@@ -68,7 +71,7 @@ TEST_CASE("a saved and reloaded controller gives identical forces", "[io][policy
     Eigen::VectorXd before, after, live;
     TorchScriptController in_memory(actor_module(saved.policy, model.task().force_max));
     in_memory.forces(states, before);
-    LoadedPolicy loaded = load_policy(saved.path);
+    ScriptPolicy loaded = load_script_policy(saved.path);
     TorchScriptController reloaded(loaded.module);
     reloaded.forces(states, after);
     CHECK(before == after);  // bit for bit
@@ -121,11 +124,11 @@ TEST_CASE("bad policy files give one-line errors", "[io][policy][errors]") {
   const std::string bytes((std::istreambuf_iterator<char>(in)), {});
   REQUIRE(bytes.size() > 1000);
 
-  std::string e = one_line([&] { load_policy(dir + "/missing.pt"); });
+  std::string e = one_line([&] { load_script_policy(dir + "/missing.pt"); });
   CHECK_THAT(e, Catch::Contains("cannot be read"));
-  e = one_line([&] { load_policy(write_text(dir + "/truncated.pt", bytes.substr(0, bytes.size() / 2))); });
+  e = one_line([&] { load_script_policy(write_text(dir + "/truncated.pt", bytes.substr(0, bytes.size() / 2))); });
   CHECK_THAT(e, Catch::Contains("not a valid TorchScript file"));
-  e = one_line([&] { load_policy(write_text(dir + "/garbage.pt", "this is not a zip archive")); });
+  e = one_line([&] { load_script_policy(write_text(dir + "/garbage.pt", "this is not a zip archive")); });
   CHECK_THAT(e, Catch::Contains("not a valid TorchScript file"));
   for (const std::string& msg : {e}) CHECK(msg.find('\n') == std::string::npos);
 
@@ -133,16 +136,16 @@ TEST_CASE("bad policy files give one-line errors", "[io][policy][errors]") {
   torch::jit::Module m("Bare");
   m.define("def forward(self, x):\n    return x\n");
   m.save(dir + "/bare.pt");
-  CHECK_THAT(one_line([&] { load_policy(dir + "/bare.pt"); }), Catch::Contains("no meta.json"));
+  CHECK_THAT(one_line([&] { load_script_policy(dir + "/bare.pt"); }), Catch::Contains("no meta.json"));
 
   // Metadata that claims 2 links on a network made for 1 link.
   ModelOptions two;
   two.links = 2;
   save_policy(dir + "/lying.pt", actor_module(saved.policy, 12.0), policy_meta(PendulumModel(two), "ppo", "continuous"));
-  CHECK_THAT(one_line([&] { load_policy(dir + "/lying.pt"); }), Catch::Contains("does not map [B, 6]"));
+  CHECK_THAT(one_line([&] { load_script_policy(dir + "/lying.pt"); }), Catch::Contains("does not map [B, 6]"));
 
   // The right file for the wrong system.
-  const auto loaded = load_policy(saved.path);
+  const auto loaded = load_script_policy(saved.path);
   CHECK_THAT(one_line([&] { require_links(loaded, 3); }), Catch::Contains("1-link pendulum, not a 3-link"));
   CHECK_NOTHROW(require_links(loaded, 1));
 }
@@ -211,18 +214,18 @@ TEST_CASE("configuration files: defaults, overrides and one-line errors", "[io][
 TEST_CASE("policy files record the test-error criterion, older files have none", "[io][policy]") {
   const std::string dir = temp_dir("criterion");
   auto saved = save_one(dir, 1);
-  LoadedPolicy p = load_policy(saved.path);
+  ScriptPolicy p = load_script_policy(saved.path);
   CHECK_FALSE(test_error_from_meta(p.meta).has_value());  // policy_meta alone records nothing
   record_test_error(p.meta, TestError::kState);
   CHECK(p.meta["test_error"] == "state");
   save_policy(dir + "/state.pt", p.module, p.meta);
-  CHECK(test_error_from_meta(load_policy(dir + "/state.pt").meta) == TestError::kState);
+  CHECK(test_error_from_meta(load_script_policy(dir + "/state.pt").meta) == TestError::kState);
   record_test_error(p.meta, TestError::kPositions);
   CHECK(test_error_from_meta(p.meta) == TestError::kPositions);
 
   p.meta["test_error"] = "both";
   save_policy(dir + "/bad.pt", p.module, p.meta);
-  CHECK(one_line([&] { load_policy(dir + "/bad.pt"); }) ==
+  CHECK(one_line([&] { load_script_policy(dir + "/bad.pt"); }) ==
         "policy metadata test_error must be positions, state or cart-and-last, got 'both'");
   p.meta["test_error"] = 3;
   CHECK_THAT(one_line([&] { test_error_from_meta(p.meta); }), Catch::Contains("not a string"));

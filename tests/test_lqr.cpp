@@ -3,6 +3,9 @@
 #include <string>
 
 #include <catch2/catch.hpp>
+
+#include "nlinkrl/torch/actor_tensors.hpp"
+#include "nlinkrl/torch/script_policy.hpp"
 #include <Eigen/Dense>
 
 #include "nlinkrl/eval/evaluator.hpp"
@@ -84,7 +87,7 @@ TEST_CASE("the LQR policy file round-trips and clamps to f_cart", "[lqr]") {
   const LqrDesign d = design_lqr(model);
   const std::string path = "/tmp/nlinkrl-test-lqr-" + std::to_string(::getpid()) + ".pt";
   save_policy(path, lqr_module(d.K, model.task().force_max), lqr_meta(model, LqrWeights{}, d));
-  LoadedPolicy p = load_policy(path);
+  ScriptPolicy p = load_script_policy(path);
   CHECK(p.meta.at("kind") == "lqr");
   CHECK(p.meta.at("links") == 2);
   CHECK(p.meta.at("lqr").at("R").get<double>() == Approx(0.1));

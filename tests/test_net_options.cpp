@@ -9,6 +9,9 @@
 
 #include <catch2/catch.hpp>
 
+#include "nlinkrl/torch/actor_tensors.hpp"
+#include "nlinkrl/torch/script_policy.hpp"
+
 #include "cli_run.hpp"
 #include "nlinkrl/config/train_config.hpp"
 #include "nlinkrl/io/policy_controller.hpp"
@@ -56,7 +59,7 @@ torch::Tensor updated(const PpoConfig& c, double remaining) {
   Ppo ppo(policy, c);
   std::mt19937_64 rng(5);
   ppo.update(random_rollout(4), rng, remaining);
-  return policy.params().detach().clone();
+  return params_view(policy).clone();
 }
 
 std::vector<std::vector<std::string>> rows_of(const std::string& dir) { return test::progress_cells(dir); }
@@ -89,7 +92,8 @@ TEST_CASE("the update takes the scheduled learning rate and clip range", "[ppo][
     CHECK_FALSE(torch::equal(a, full));  // guard: the learning rate changes the update
     CHECK(torch::equal(updated(constant, 0.1), full));  // constant ignores the progress
     // At the end of the budget the rate is 0: the parameters do not move.
-    const torch::Tensor start = ActorCritic(4, NetworkShape::of(linear), false, 0.0, 3).params().detach();
+    ActorCritic start_net(4, NetworkShape::of(linear), false, 0.0, 3);
+    const torch::Tensor start = params_view(start_net).clone();
     CHECK(torch::equal(updated(linear, 0.0), start));
   }
   SECTION("linear clip range at half the budget = constant half clip range") {
@@ -159,7 +163,7 @@ TEST_CASE("linear schedules and a non-default network: resumed equals uninterrup
   CHECK(first[1][3] != rows[1][3]);  // another update (loss)
 
   // policy.pt records the network; its fast forward is taken (the probe agrees with the module).
-  const LoadedPolicy p = load_policy(straight + "/policy.pt");
+  const ScriptPolicy p = load_script_policy(straight + "/policy.pt");
   CHECK(p.meta["network"]["activation"] == "relu");
   CHECK(p.meta["network"]["actor_layers"] == 3);
   CHECK(p.meta["network"]["critic_hidden"] == 32);

@@ -11,6 +11,9 @@
 #include <sstream>
 
 #include <catch2/catch.hpp>
+
+#include "nlinkrl/torch/actor_tensors.hpp"
+#include "nlinkrl/torch/script_policy.hpp"
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
@@ -232,7 +235,7 @@ TEST_CASE("the exported policy folds the normaliser in: module on raw states = t
     auto meta = policy_meta(model, "ppo", discrete ? "discrete" : "continuous");
     record_obs_normalization(meta);
     save_policy(path, actor_module(policy, fmax, &norm), meta);
-    const LoadedPolicy loaded = load_policy(path);
+    const ScriptPolicy loaded = load_script_policy(path);
     TorchScriptController module(loaded.module);
     module.forces(states, f_module);
     CHECK((f_module - f_live).cwiseAbs().maxCoeff() <= 1e-5 * fmax);
@@ -252,7 +255,7 @@ TEST_CASE("the exported policy folds the normaliser in: module on raw states = t
   ObsNormalizer norm(dim);
   save_policy(dir + "/nometa.pt", actor_module(policy, fmax, &norm), policy_meta(model, "ppo", "continuous"));
   std::string why;
-  CHECK(extract_mlp(load_policy(dir + "/nometa.pt"), &why) == nullptr);
+  CHECK(extract_mlp(load_script_policy(dir + "/nometa.pt"), &why) == nullptr);
   CHECK_THAT(why, Catch::Contains("obs_normalization.clip"));
 }
 
@@ -289,7 +292,7 @@ TEST_CASE("normalised training: stopped and resumed equals uninterrupted; evalua
   CHECK(saved->normalizer.at("reward").at("ret_rms").at("count").get<double>() ==
         Approx(RunningMeanStd::kInitialCount + 6.0 * n));
   // And they are policy.pt's: its module carries exactly the checkpoint's means.
-  const LoadedPolicy p = load_policy(b + "/policy.pt");
+  const ScriptPolicy p = load_script_policy(b + "/policy.pt");
   const torch::Tensor mean = p.module.attr("obs_mean").toTensor();
   const auto want = saved->normalizer.at("obs_rms").at("mean").get<std::vector<double>>();
   REQUIRE(mean.numel() == static_cast<long>(want.size()));

@@ -16,6 +16,9 @@
 
 #include <caffe2/serialize/inline_container.h>
 #include <catch2/catch.hpp>
+
+#include "nlinkrl/torch/actor_tensors.hpp"
+#include "nlinkrl/torch/script_policy.hpp"
 #include <nlohmann/json.hpp>
 
 #include "cli_run.hpp"
@@ -332,7 +335,7 @@ TEST_CASE("policy files with truncated records or mistyped metadata are refused 
   rewrite_policy(kPolicy, dir + "/same.pt", "data/0", nullptr, 1 << 20);
   CHECK(run_cli("eval " + dir + "/same.pt --tests 2 --n-eval 50").code == 0);
 
-  auto meta = nlinkrl::load_policy(kPolicy).meta;
+  auto meta = nlinkrl::load_script_policy(kPolicy).meta;
   meta["model"]["links"] = 4294967297LL;
   std::string text = meta.dump();
   rewrite_policy(kPolicy, dir + "/wrap.pt", "extra/meta.json", &text, 0);
@@ -383,7 +386,7 @@ TEST_CASE("a resume file whose counters are not whole numbers of their type is r
 // name the reason; tests/regressions/policy_meta holds the corpus (each a whole meta.json).
 TEST_CASE("policy metadata: every field's type, range and agreement with the file", "[reliability][policy][meta]") {
   const std::string dir = nlinkrl::test::fresh_dir("rel", "meta", true);
-  const auto base = nlinkrl::load_policy(kPolicy).meta;
+  const auto base = nlinkrl::load_script_policy(kPolicy).meta;
   int k = 0;
   const auto with = [&](const std::function<void(nlohmann::json&)>& edit, const std::string& expected) {
     auto meta = base;

@@ -3,12 +3,15 @@
 #include <random>
 
 #include <catch2/catch.hpp>
+
+#include "nlinkrl/torch/actor_tensors.hpp"
+#include "nlinkrl/torch/script_policy.hpp"
 #include <torch/optim/adam.h>
 
 #include "nlinkrl/rl/action_head.hpp"
 #include "nlinkrl/rl/actor_critic.hpp"
 #include "nlinkrl/rl/ppo.hpp"
-#include "rl/ppo_loss.hpp"  // private to rl/: the autograd loss
+#include "nlinkrl/torch/ppo_loss.hpp"
 #include "nlinkrl/rl/rollout_buffer.hpp"
 #include "nlinkrl/util/random.hpp"
 
@@ -34,7 +37,7 @@ struct GradientPair {
 GradientPair gradient_pair(ActorCritic& ac, bool discrete, float obs_scale) {
   {
     torch::NoGradGuard g;
-    ac.weight(ac.actor_layers().back()).mul_(50);
+    weight_view(ac, ac.actor_layers().back()).mul_(50);
   }
   const int B = 64;
   std::mt19937_64 rng(2);
@@ -159,7 +162,7 @@ TEST_CASE("actor-critic: Eigen inference equals the LibTorch path; Gaussian log-
   torch::manual_seed(1);
   const auto obs = torch::randn({5, 4}) * 0.1;
   const auto actions = torch::randn({5, 1});
-  const auto e = ac.evaluate_actions(obs, actions);
+  const auto e = evaluate_actions(ac, obs, actions);
   Eigen::MatrixXf o(4, 5), mean;
   for (int b = 0; b < 5; ++b)
     for (int i = 0; i < 4; ++i) o(i, b) = obs[b][i].item<float>();
@@ -177,15 +180,15 @@ TEST_CASE("actor-critic: Eigen inference equals the LibTorch path; Gaussian log-
   CHECK(e.entropy[0].item<double>() == Approx(0.5 + 0.5 * std::log(2 * M_PI) - 0.3).margin(1e-6));
   SECTION("orthogonal init: the same seed gives the same network, another seed another") {
     ActorCritic same(4, 64, false, -0.3, 7), other(4, 64, false, -0.3, 8);
-    CHECK(torch::equal(same.params(), ac.params()));
-    CHECK_FALSE(torch::equal(other.params(), ac.params()));
+    CHECK(same.params() == ac.params());
+    CHECK_FALSE(other.params() == ac.params());
     // Hidden weights are orthogonal with gain sqrt(2): W W^T = 2 I (rows <= cols for layer 2).
-    const auto w = ac.weight(ac.actor_layers()[1]);
+    const auto w = weight_view(ac, ac.actor_layers()[1]);
     CHECK(torch::allclose(torch::matmul(w, w.t()), 2 * torch::eye(64), 1e-4, 1e-4));
     // The first layer (64 x 4) has orthonormal columns times sqrt(2); the output row has norm 0.01.
-    const auto w0 = ac.weight(ac.actor_layers()[0]);
+    const auto w0 = weight_view(ac, ac.actor_layers()[0]);
     CHECK(torch::allclose(torch::matmul(w0.t(), w0), 2 * torch::eye(4), 1e-5, 1e-5));
-    CHECK(ac.weight(ac.actor_layers()[2]).norm().item<double>() == Approx(0.01).epsilon(1e-5));
+    CHECK(weight_view(ac, ac.actor_layers()[2]).norm().item<double>() == Approx(0.01).epsilon(1e-5));
   }
 }
 
@@ -245,7 +248,7 @@ TEST_CASE("analytic PPO gradients equal autograd's for every activation and dept
         const int outs = discrete ? 2 : 1, cdepth = 4 - depth;
         const long actor_params = (6 * 48 + 48) + (depth - 1) * (48 * 48 + 48) + (48 * outs + outs);
         const long critic_params = (6 * 80 + 80) + (cdepth - 1) * (80 * 80 + 80) + (80 + 1);
-        CHECK(ac.params().numel() == actor_params + critic_params + (discrete ? 0 : 1));
+        CHECK(static_cast<std::int64_t>(ac.params().size()) == actor_params + critic_params + (discrete ? 0 : 1));
         REQUIRE(ac.actor_layers().size() == static_cast<size_t>(depth + 1));
         REQUIRE(ac.critic_layers().size() == static_cast<size_t>(cdepth + 1));
         const auto [obs, a, b, g_eigen, g_torch] = gradient_pair(ac, discrete, 0.5f);
@@ -278,19 +281,19 @@ TEST_CASE("every layer of a deeper or ReLU network is orthogonal with SB3's gain
   REQUIRE(a.size() == 4);
   REQUIRE(c.size() == 2);
   // 32 x 4: orthonormal columns x sqrt(2); 32 x 32: W W^T = 2 I; output rows of norm 0.01 (actor), 1 (critic).
-  const auto w0 = ac.weight(a[0]);
+  const auto w0 = weight_view(ac, a[0]);
   CHECK(torch::allclose(torch::matmul(w0.t(), w0), 2 * torch::eye(4), 1e-5, 1e-5));
   for (int i : {1, 2}) {
-    const auto w = ac.weight(a[i]);
+    const auto w = weight_view(ac, a[i]);
     CHECK(torch::allclose(torch::matmul(w, w.t()), 2 * torch::eye(32), 1e-4, 1e-4));
   }
-  CHECK(ac.weight(a[3]).norm().item<double>() == Approx(0.01).epsilon(1e-5));
-  CHECK(ac.weight(c[1]).norm().item<double>() == Approx(1.0).epsilon(1e-5));
+  CHECK(weight_view(ac, a[3]).norm().item<double>() == Approx(0.01).epsilon(1e-5));
+  CHECK(weight_view(ac, c[1]).norm().item<double>() == Approx(1.0).epsilon(1e-5));
   // Biases start at 0.
-  for (const auto& l : a) CHECK(ac.bias(l).abs().max().item<float>() == 0.0f);
+  for (const auto& l : a) CHECK(bias_view(ac, l).abs().max().item<float>() == 0.0f);
   // The classic constructor is the default shape, drawn in the same order: the same bits.
   ActorCritic classic(4, 64, false, 0.0, 7), shaped(4, NetworkShape{}, false, 0.0, 7);
-  CHECK(torch::equal(classic.params(), shaped.params()));
+  CHECK(classic.params() == shaped.params());
   CHECK(NetworkShape{}.classic());
   CHECK_FALSE(shape.classic());
   CHECK_FALSE((NetworkShape{2, 64, 2, 32, Activation::kTanh}.classic()));

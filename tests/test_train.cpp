@@ -12,6 +12,7 @@
 #include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/io/checkpoint_manager.hpp"
 #include "nlinkrl/io/policy_file.hpp"
+#include "nlinkrl/torch/script_policy.hpp"
 #include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/train/eval_seeds.hpp"
 #include "nlinkrl/train/trainer.hpp"
@@ -83,7 +84,7 @@ TEST_CASE("1-link continuous PPO learns to pass the paper's evaluation", "[train
   CHECK(summary.success);
   CHECK(summary.timesteps <= 80000);
   // Independently of the trainer: the exported file passes a fresh evaluation.
-  const auto loaded = load_policy(dir + "/policy.pt");
+  const auto loaded = load_script_policy(dir + "/policy.pt");
   TorchScriptController controller(loaded.module);
   const PendulumModel model = model_from_meta(loaded.meta);
   const EvalResult r = evaluate(model, controller, EvalProtocol::of(model), 4242);
@@ -132,7 +133,7 @@ TEST_CASE("eval.confirm_sets: a pass stops the run only if it also passes fresh 
   // Judged apart from the trainer: the plain run's policy on the confirmation sets of its
   // passing evaluation. The case only tests something if one of them fails.
   auto passes_sets = [&](const std::string& dir, int evaluation) {
-    const auto loaded = load_policy(dir + "/policy.pt");
+    const auto loaded = load_script_policy(dir + "/policy.pt");
     TorchScriptController controller(loaded.module);
     const PendulumModel model = model_from_meta(loaded.meta);
     const EvalProtocol protocol = EvalProtocol::of(model);
@@ -206,7 +207,7 @@ TEST_CASE("the last-step trigger after the update: the written policy is the one
   const std::string dir = fresh_dir("last-step");
   const auto summary = train(c, dir, false, {true});
   REQUIRE(summary.success);
-  const auto loaded = load_policy(dir + "/policy.pt");
+  const auto loaded = load_script_policy(dir + "/policy.pt");
   TorchScriptController controller(loaded.module);
   const PendulumModel model = model_from_meta(loaded.meta);
   CHECK(evaluate(model, controller, EvalProtocol::of(model), eval_seed(c.seed, summary.evaluations - 1)).pass);

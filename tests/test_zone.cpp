@@ -9,6 +9,9 @@
 
 #include <catch2/catch.hpp>
 
+#include "nlinkrl/torch/actor_tensors.hpp"
+#include "nlinkrl/torch/script_policy.hpp"
+
 #include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/eval/lqr.hpp"
 #include "linear_controller.hpp"
@@ -73,7 +76,7 @@ TEST_CASE("zone cell counts equal a direct evaluate_from on the same initial sta
     for (int c = 0; c < 9; ++c) CHECK(passed_by[1][c] <= passed_by[0][c]);
   }
   SECTION("shipped TorchScript PPO policy, 1 link") {
-    LoadedPolicy p = load_policy(std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt");
+    ScriptPolicy p = load_script_policy(std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt");
     const PendulumModel model = model_from_meta(p.meta);
     TorchScriptController c0(p.module), c1(p.module.clone());
     const ZoneSpec spec = small_spec(model, "phi1", 0.6, "phi1dot", 2.0, 2, 2, 5);
@@ -132,7 +135,7 @@ TEST_CASE("zone input errors are one-line UserErrors", "[zone][errors]") {
     CHECK(one_line(e));
     CHECK(std::string(e.what()).find("phi1dot") != std::string::npos);
   }
-  LoadedPolicy p = load_policy(std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt");
+  ScriptPolicy p = load_script_policy(std::string(NLINKRL_SOURCE_DIR) + "/models/ppo_1link.pt");
   try {
     require_links(p, 2);
     FAIL("no error for a 1-link policy on a 2-link system");

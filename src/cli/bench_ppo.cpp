@@ -108,7 +108,7 @@ void bench_update(benchmark::State& st, int links, bool autograd, const NetworkS
     adv[i] = static_cast<float>(standard_normal(rng));
     ret[i] = static_cast<float>(standard_normal(rng));
   }
-  FlatAdam adam(policy.params().numel(), 1e-6, c.adam_eps);  // tiny steps: the batch stays valid
+  FlatAdam adam(static_cast<std::int64_t>(policy.params().size()), 1e-6, c.adam_eps);  // tiny steps: the batch stays valid
   Eigen::VectorXf grad;
   for (auto _ : st) {
     if (autograd)
@@ -117,7 +117,7 @@ void bench_update(benchmark::State& st, int links, bool autograd, const NetworkS
       ppo_gradient(policy, obs, act.data(), old.data(), adv.data(), ret.data(), c, grad);
     const double coef = c.max_grad_norm / (grad.norm() + 1e-6);
     if (coef < 1.0) grad *= static_cast<float>(coef);
-    adam.step(policy.params().data_ptr<float>(), grad.data());
+    adam.step(policy.params().data(), grad.data());
   }
   st.counters["us_per_update"] = benchmark::Counter(static_cast<double>(st.iterations()) * 1e-6,
                                                     benchmark::Counter::kIsRate | benchmark::Counter::kInvert);

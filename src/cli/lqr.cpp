@@ -10,6 +10,7 @@
 #include "nlinkrl/eval/evaluator.hpp"
 #include "nlinkrl/eval/lqr.hpp"
 #include "nlinkrl/io/lqr_policy.hpp"
+#include "nlinkrl/io/policy_controller.hpp"
 #include "nlinkrl/io/policy_file.hpp"
 #include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/util/error.hpp"
@@ -54,8 +55,9 @@ int run_lqr(const LqrFlags& f, const CLI::App& app) {
   save_policy(f.out, lqr_module(d.K, model.task().force_max), meta);
   fmt::print("  wrote {}\n", f.out);
   if (f.check) {
-    LoadedPolicy p = load_policy(f.out);
-    TorchScriptController c(p.module);
+    // The written file's TorchScript module itself (LibTorch), not the fast path.
+    PolicyController pc = make_policy_controller(load_policy(f.out), ForwardPath::kTorchScript);
+    Controller& c = *pc.controller;
     EvalProtocol protocol = EvalProtocol::of(model);
     protocol.test_error = criterion;
     const EvalResult r = evaluate(model, c, protocol, 12345);

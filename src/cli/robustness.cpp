@@ -83,7 +83,7 @@ int run_robustness_cmd(const RobustnessFlags& f, const CLI::App& app) {
     if (!(d.spectral_radius < 1)) throw UserError("the LQR reference's closed loop is not stable");
     nlohmann::json meta = lqr_meta(nominal, w, d);
     record_test_error(meta, p.test_error);
-    reference.loaded = LoadedPolicy{lqr_module(d.K, task.force_max), meta};
+    reference.loaded = in_memory_policy(lqr_module(d.K, task.force_max), meta);
     reference_file = fmt::format("LQR for the policy's system (nlinkrl lqr, Q = diag({:g} positions, {:g} rates), "
                                  "R = {:g})",
                                  w.q_pos, w.q_vel, w.r);

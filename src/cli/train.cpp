@@ -11,6 +11,7 @@
 #include "commands.hpp"
 #include "nlinkrl/config/preset.hpp"
 #include "nlinkrl/config/settings.hpp"
+#include "nlinkrl/io/torch_plugin.hpp"
 #include "nlinkrl/util/threads.hpp"
 #include "nlinkrl/train/trainer.hpp"
 #include "nlinkrl/util/error.hpp"
@@ -139,6 +140,9 @@ int run_train(const TrainFlags& f, const CLI::App& app) {
   refuse_output_overwriting({{"--config", f.config_file}}, {{"--out", dir + "/config.toml"}});
   TrainOptions opt;
   opt.quiet = f.quiet;
+  // LibTorch writes the checkpoints' and the final policy files: it loads meanwhile, off the
+  // training's path (the first write waits for it).
+  preload_torch_plugin();
   train(c, dir, !f.resume.empty(), opt);
   return 0;
 }

@@ -117,7 +117,7 @@ std::vector<long> CheckpointManager::saved_timesteps() const {
   return out;
 }
 
-void CheckpointManager::save(const ResumeState& state, const torch::jit::Module& policy,
+void CheckpointManager::save(const ResumeState& state, const PolicyModuleSpec& policy,
                              const nlohmann::json& meta) {
   std::error_code ec;
   fs::create_directories(checkpoint_dir(), ec);

@@ -2,25 +2,15 @@
 
 #include <vector>
 
-#include <fmt/format.h>
-
 #include "nlinkrl/io/policy_file.hpp"
 
 namespace nlinkrl {
 
-torch::jit::Module lqr_module(const Eigen::RowVectorXd& K, double force_max) {
-  torch::NoGradGuard no_grad;
-  torch::jit::Module m("NlinkrlLqr");
-  auto k = torch::empty({1, K.size()}, torch::kFloat32);
-  for (int i = 0; i < K.size(); ++i) k[0][i] = static_cast<float>(K[i]);
-  m.register_buffer("gain", k);
-  m.define(fmt::format(
-      "def forward(self, states):\n"
-      "    x = states.float()\n"
-      "    u = torch.matmul(x, self.gain.t()) * -1.0\n"
-      "    return torch.clamp(u, -{0:.17g}, {0:.17g})\n",
-      force_max));
-  m.eval();
+PolicyModuleSpec lqr_module(const Eigen::RowVectorXd& K, double force_max) {
+  PolicyModuleSpec m;
+  m.kind = PolicyModuleSpec::Kind::kLqr;
+  m.force_max = force_max;
+  m.gain.assign(K.data(), K.data() + K.size());
   return m;
 }
 

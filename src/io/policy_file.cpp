@@ -9,11 +9,10 @@
 #include <sstream>
 
 #include <fmt/format.h>
-#include <caffe2/serialize/inline_container.h>
-#include <torch/csrc/jit/runtime/graph_executor.h>
 
 #include "nlinkrl/env/model_fields.hpp"
 #include "nlinkrl/eval/evaluator.hpp"
+#include "nlinkrl/io/native_policy.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/json_integer.hpp"
@@ -110,43 +109,18 @@ PendulumModel model_from_meta(const nlohmann::json& meta) {
   return PendulumModel(model_options_from_meta(meta), task_from_meta(meta));
 }
 
-void save_policy(const std::string& path, const torch::jit::Module& module, const nlohmann::json& meta) {
-  // Serialised to memory first: LibTorch's file writer throws from a destructor on a full disk
-  // (the process aborts), and our writer turns every write error into one line.
-  std::ostringstream bytes(std::ios::binary);
+void save_policy(const std::string& path, const PolicyModuleSpec& module, const nlohmann::json& meta) {
+  // Serialised to memory first (inside the plugin): LibTorch's file writer throws from a
+  // destructor on a full disk (the process aborts), and our writer turns every write error
+  // into one line.
+  std::string bytes;
   try {
-    module.save(bytes, {{"meta.json", meta.dump(2)}});
-  } catch (const c10::Error& e) {
-    throw UserError(fmt::format("cannot serialise policy '{}'", path));
+    bytes = torch_plugin().policy_bytes(module, meta.dump(2));
+  } catch (const UserError& e) {
+    throw UserError(fmt::format("cannot serialise policy '{}': {}", path, e.what()));
   }
-  write_file_atomic(path, bytes.str());
+  write_file_atomic(path, bytes);
 }
-
-namespace {
-
-// Each tensor's record in the zip must hold all of its bytes: LibTorch sizes a storage from
-// the pickled shape, not from the record, so a truncated record would be read out of bounds.
-// Storages and records are matched by size (largest with largest), which is exact for the
-// files nlinkrl writes (one record per parameter).
-void check_tensor_records(const std::string& path, const torch::jit::Module& module) {
-  caffe2::serialize::PyTorchStreamReader reader(path);
-  std::vector<size_t> records, storages;
-  for (const auto& name : reader.getAllRecords())
-    if (name.rfind("data/", 0) == 0) records.push_back(std::get<1>(reader.getRecord(name)));
-  std::set<const void*> seen;
-  for (const auto& p : module.named_parameters(true)) {
-    if (seen.insert(p.value.storage().data()).second) storages.push_back(p.value.storage().nbytes());
-  }
-  std::sort(records.rbegin(), records.rend());
-  std::sort(storages.rbegin(), storages.rend());
-  bool ok = records.size() >= storages.size();
-  for (size_t i = 0; ok && i < storages.size(); ++i) ok = records[i] >= storages[i];
-  if (!ok)
-    throw UserError(fmt::format("policy file '{}' is truncated: a tensor record holds fewer bytes than its shape needs",
-                                path));
-}
-
-}  // namespace
 
 namespace {
 
@@ -241,67 +215,58 @@ nlohmann::json parse_policy_meta(const std::string& text, const std::string& pat
   return meta;
 }
 
+TorchPolicy& LoadedPolicy::torch_policy() const {
+  std::lock_guard<std::mutex> lock(torch->mutex);
+  if (!torch->policy) {
+    if (spec) {
+      const std::string b = torch_plugin().policy_bytes(*spec, meta.dump(2));
+      torch->policy = torch_plugin().open(path, &b);
+    } else {
+      torch->policy = torch_plugin().open(path, nullptr);
+    }
+  }
+  return *torch->policy;
+}
+
 LoadedPolicy load_policy(const std::string& path) {
   // Stat, never open, first: a FIFO without a writer would block (and /dev/zero never end).
   const std::string why = input_problem(path, kMaxPolicyInput);
   if (!why.empty()) throw UserError(fmt::format("policy file '{}' cannot be read: {}", path, why));
-  if (!std::ifstream(path).good()) throw UserError(fmt::format("policy file '{}' cannot be read", path));
+  std::string bytes;
+  try {
+    bytes = read_file(path, kMaxPolicyInput);
+  } catch (const UserError&) {
+    throw UserError(fmt::format("policy file '{}' cannot be read", path));
+  }
   LoadedPolicy p;
-  torch::jit::ExtraFilesMap extra{{"meta.json", ""}};
-  try {
-    p.module = torch::jit::load(path, c10::nullopt, extra);
-  } catch (const std::exception&) {
-    throw UserError(fmt::format("policy file '{}' is not a valid TorchScript file (truncated or corrupt?)", path));
+  p.path = path;
+  NativePolicy native = read_native_policy(std::move(bytes), path);
+  if (native.fast) {
+    p.meta = std::move(native.meta);
+    p.fast = std::move(native.fast);
+    return p;
   }
-  try {
-    check_tensor_records(path, p.module);
-  } catch (const c10::Error&) {
-    throw UserError(fmt::format("policy file '{}' is not a valid TorchScript file (truncated or corrupt?)", path));
-  }
-  for (const auto& param : p.module.named_parameters(true)) {
-    const torch::Tensor t = param.value.to(torch::kFloat64).contiguous();
-    const double* v = t.data_ptr<double>();
-    if (!std::all_of(v, v + t.numel(), [](double x) { return std::isfinite(x); }))
-      throw UserError(fmt::format("policy file '{}' has non-finite weights in '{}'", path, param.name));
-  }
-  if (extra["meta.json"].empty())
-    throw UserError(fmt::format("policy file '{}' has no meta.json: not an nlinkrl policy", path));
-  p.meta = parse_policy_meta(extra["meta.json"], path);
-  const std::optional<PendulumModel> model(model_from_meta(p.meta));
-  p.module.eval();
-  // One probe call: a module whose input width or output shape does not fit the metadata
-  // is caught here with one line instead of deep inside an evaluation.
-  try {
-    torch::NoGradGuard no_grad;
-    const auto out = p.module.forward({torch::zeros({2, model->state_dim()})}).toTensor();
-    if (out.dim() != 2 || out.size(0) != 2 || out.size(1) != 1) throw std::runtime_error("shape");
-  } catch (const std::exception&) {
-    throw UserError(fmt::format("policy file '{}' does not map [B, {}] states to [B, 1] forces as its "
-                                "metadata ({} links) says", path, model->state_dim(), model->links()));
-  }
+  // Not one of ours as far as the native reader sees: LibTorch opens (and checks) it.
+  p.why_not_fast = native.why_not;
+  p.meta = parse_policy_meta(p.torch_policy().meta_json(), path);
   return p;
 }
 
-void require_links(const LoadedPolicy& policy, int links) {
-  const int have = model_options_from_meta(policy.meta).links;  // type- and range-checked
+LoadedPolicy in_memory_policy(const PolicyModuleSpec& module, const nlohmann::json& meta) {
+  LoadedPolicy p;
+  p.path = "(in memory)";
+  p.meta = meta;
+  p.fast = std::make_shared<const MlpController>(mlp_of(module));
+  p.spec = std::make_shared<const PolicyModuleSpec>(module);  // LibTorch builds it only for --torchscript
+  return p;
+}
+
+void require_links(const nlohmann::json& meta, int links) {
+  const int have = model_options_from_meta(meta).links;  // type- and range-checked
   if (have != links)
     throw UserError(fmt::format("the policy controls a {}-link pendulum, not a {}-link one", have, links));
 }
 
-TorchScriptController::TorchScriptController(torch::jit::Module module) : module_(std::move(module)) {
-  // The profiling executor makes the first calls slow; these graphs are tiny.
-  torch::jit::getProfilingMode() = false;
-  torch::jit::getExecutorMode() = false;
-}
-
-void TorchScriptController::forces(const Eigen::MatrixXd& states, Eigen::VectorXd& forces) {
-  torch::NoGradGuard no_grad;
-  rows_ = states.cast<float>();
-  const auto input = torch::from_blob(rows_.data(), {rows_.rows(), rows_.cols()}, torch::kFloat32);
-  const torch::Tensor out = module_.forward({input}).toTensor().to(torch::kFloat64).contiguous();
-  if (out.numel() != states.rows())
-    throw UserError(fmt::format("policy returned {} forces for {} states", out.numel(), states.rows()));
-  forces = Eigen::Map<const Eigen::VectorXd>(out.data_ptr<double>(), states.rows());
-}
+void require_links(const LoadedPolicy& policy, int links) { require_links(policy.meta, links); }
 
 }  // namespace nlinkrl

@@ -76,13 +76,13 @@ ActorCritic::ActorCritic(int obs_dim, const NetworkShape& shape, bool discrete, 
   actor_ = layout(offset, obs_dim, shape.actor_layers, shape.actor_hidden, actor_outputs());
   critic_ = layout(offset, obs_dim, shape.critic_layers, shape.critic_hidden, 1);
   if (!discrete_) log_std_offset_ = offset++;
-  params_ = torch::zeros({offset}, torch::kFloat32);
+  params_.assign(static_cast<size_t>(offset), 0.0f);
 
   // Orthogonal init as torch.nn.init.orthogonal_ (a Gaussian matrix made orthonormal, signs
   // as those of a QR with a positive diagonal), computed here in fixed order: LibTorch's QR runs
   // in LAPACK, whose result depends on the BLAS kernel the CPU gets.
   std::mt19937_64 rng = random_stream(seed, 0);
-  float* p = params_.data_ptr<float>();
+  float* p = params_.data();
   const double sqrt2 = std::sqrt(2.0);
   auto init = [&](const std::vector<Layer>& layers, double out_gain) {
     for (size_t i = 0; i < layers.size(); ++i)
@@ -92,49 +92,11 @@ ActorCritic::ActorCritic(int obs_dim, const NetworkShape& shape, bool discrete, 
   init(actor_, 0.01);
   init(critic_, 1.0);
   if (!discrete_) p[log_std_offset_] = static_cast<float>(log_std_init);
-  params_.set_requires_grad(true);
-}
-
-torch::Tensor ActorCritic::weight(const Layer& l) const {
-  return params_.narrow(0, l.offset, l.rows * l.cols).view({l.rows, l.cols});
-}
-
-torch::Tensor ActorCritic::bias(const Layer& l) const {
-  return params_.narrow(0, l.offset + l.rows * l.cols, l.rows);
-}
-
-torch::Tensor ActorCritic::mlp(const torch::Tensor& x, const std::vector<Layer>& layers) const {
-  torch::Tensor h = x;
-  for (size_t i = 0; i < layers.size(); ++i) {
-    h = torch::addmm(bias(layers[i]), h, weight(layers[i]).t());
-    if (i + 1 < layers.size()) h = shape_.activation == Activation::kRelu ? torch::relu(h) : torch::tanh(h);
-  }
-  return h;
-}
-
-ActorCritic::Evaluation ActorCritic::evaluate_actions(const torch::Tensor& obs,
-                                                      const torch::Tensor& actions) const {
-  Evaluation e;
-  const torch::Tensor out = mlp(obs, actor_);
-  e.value = mlp(obs, critic_).squeeze(1);
-  if (discrete_) {
-    const torch::Tensor logp_all = torch::log_softmax(out, 1);
-    e.log_prob = logp_all.gather(1, actions.to(torch::kLong)).squeeze(1);
-    e.entropy = -(logp_all.exp() * logp_all).sum(1);
-  } else {
-    // log N(a; mu, sigma) = -(a - mu)^2 / (2 sigma^2) - log sigma - log sqrt(2 pi)
-    const torch::Tensor log_std = params_.narrow(0, log_std_offset_, 1);
-    const double log_sqrt_2pi = 0.5 * std::log(2.0 * M_PI);
-    const torch::Tensor z = (actions - out) * torch::exp(-log_std);
-    e.log_prob = (-0.5 * z * z - log_std - log_sqrt_2pi).squeeze(1);
-    e.entropy = (0.5 + log_sqrt_2pi + log_std).expand({obs.size(0)});
-  }
-  return e;
 }
 
 void ActorCritic::mlp_forward(const Eigen::Ref<const Eigen::MatrixXf>& x, const std::vector<Layer>& layers,
                               std::vector<Eigen::MatrixXf>& h, Eigen::MatrixXf& out) const {
-  const float* p = params_.data_ptr<float>();
+  const float* p = params_.data();
   const int n = static_cast<int>(x.cols());
   h.resize(layers.size() - 1);
   // x may be a view with its own column stride: the kernels take contiguous columns.
@@ -171,7 +133,7 @@ void ActorCritic::forward_train(const Eigen::Ref<const Eigen::MatrixXf>& x, bool
 
 void ActorCritic::backward(const Tape& t, bool actor, const Eigen::MatrixXf& d_out, float* grad) const {
   const auto& layers = actor ? actor_ : critic_;
-  const float* p = params_.data_ptr<float>();
+  const float* p = params_.data();
   const int n = static_cast<int>(d_out.cols());
   // Layer i: y_i = W_i h_{i-1} + b_i (h_{-1} = x), h_i = act(y_i) but for the last; from the
   // output down: dW_i += d_i h_{i-1}^T, db_i += d_i, d_{i-1} = (W_i^T d_i) * act'(y_{i-1}).
@@ -192,7 +154,7 @@ void ActorCritic::backward(const Tape& t, bool actor, const Eigen::MatrixXf& d_o
 }
 
 float ActorCritic::log_std() const {
-  return discrete_ ? 0.0f : params_.data_ptr<float>()[log_std_offset_];
+  return discrete_ ? 0.0f : params_[static_cast<size_t>(log_std_offset_)];
 }
 
 }  // namespace nlinkrl

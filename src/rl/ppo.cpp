@@ -1,5 +1,4 @@
 #include "nlinkrl/rl/ppo.hpp"
-#include "ppo_loss.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,6 +6,7 @@
 #include <optional>
 #include <vector>
 
+#include "nlinkrl/io/torch_plugin.hpp"
 #include "nlinkrl/rl/action_head.hpp"
 #include "nlinkrl/rl/ppo_schedule.hpp"
 #include "nlinkrl/util/fixed_dense.hpp"
@@ -14,21 +14,6 @@
 #include "nlinkrl/util/random.hpp"
 
 namespace nlinkrl {
-
-PpoLossTerms ppo_loss(const torch::Tensor& log_prob, const torch::Tensor& old_log_prob,
-                      torch::Tensor adv, const torch::Tensor& returns, const torch::Tensor& values,
-                      const torch::Tensor& entropy, const PpoConfig& c) {
-  PpoLossTerms t;
-  if (c.normalize_advantage && adv.size(0) > 1) adv = (adv - adv.mean()) / (adv.std() + 1e-8);
-  t.ratio = torch::exp(log_prob - old_log_prob);
-  const auto surrogate1 = adv * t.ratio;
-  const auto surrogate2 = adv * torch::clamp(t.ratio, 1.0 - c.clip_range, 1.0 + c.clip_range);
-  t.policy_loss = -torch::min(surrogate1, surrogate2).mean();
-  t.value_loss = (returns - values).pow(2).mean();  // plain MSE: no 1/2, no value clipping
-  t.entropy_loss = -entropy.mean();
-  t.loss = t.policy_loss + c.ent_coef * t.entropy_loss + c.vf_coef * t.value_loss;
-  return t;
-}
 
 namespace {
 
@@ -57,7 +42,7 @@ PpoLosses ppo_gradient(const ActorCritic& policy, const Eigen::Ref<const Eigen::
   policy.forward_train(obs, true, actor);
   policy.forward_train(obs, false, critic);
   const std::vector<float> adv = normalised(advantages, B, c.normalize_advantage);
-  grad.setZero(policy.params().numel());
+  grad.setZero(static_cast<Eigen::Index>(policy.params().size()));
 
   // Policy: L_pg = -mean(min(A r, A clip(r))), r = exp(log pi - log pi_old). Where the
   // unclipped term is the minimum, dL/dlog pi = -A r / B; elsewhere the clip makes it 0.
@@ -119,33 +104,49 @@ PpoLosses ppo_gradient(const ActorCritic& policy, const Eigen::Ref<const Eigen::
   return out;
 }
 
+AutogradBatch autograd_layout(const ActorCritic& policy) {
+  AutogradBatch b;
+  b.params = policy.params().data();
+  b.n_params = static_cast<std::int64_t>(policy.params().size());
+  for (const auto& l : policy.actor_layers()) b.actor.push_back({l.offset, l.rows, l.cols});
+  for (const auto& l : policy.critic_layers()) b.critic.push_back({l.offset, l.rows, l.cols});
+  b.log_std_offset = policy.log_std_offset();
+  b.discrete = policy.discrete();
+  b.activation = policy.shape().activation;
+  b.obs_dim = policy.obs_dim();
+  return b;
+}
+
 PpoLosses ppo_gradient_autograd(ActorCritic& policy, const Eigen::Ref<const Eigen::MatrixXf>& obs,
                                 const float* actions, const float* old_log_prob, const float* advantages,
                                 const float* returns, const PpoConfig& c, Eigen::VectorXf& grad) {
-  const int B = static_cast<int>(obs.cols()), D = static_cast<int>(obs.rows());
-  Eigen::MatrixXf obs_copy = obs;  // D x B column-major = B x D row-major
-  auto vec = [B](const float* p) { return torch::from_blob(const_cast<float*>(p), {B}, torch::kFloat32); };
-  const auto x = torch::from_blob(obs_copy.data(), {B, D}, torch::kFloat32);
-  const auto ev = policy.evaluate_actions(x, vec(actions).unsqueeze(1));
-  const auto t = ppo_loss(ev.log_prob, vec(old_log_prob), vec(advantages), vec(returns), ev.value, ev.entropy, c);
-  torch::Tensor& params = policy.params();
-  if (params.grad().defined()) params.mutable_grad().zero_();
-  t.loss.backward();
-  grad = Eigen::Map<const Eigen::VectorXf>(params.grad().data_ptr<float>(), params.numel());
-  torch::NoGradGuard no_grad;
+  const Eigen::MatrixXf obs_copy = obs;  // contiguous D x B columns
+  AutogradBatch in = autograd_layout(policy);
+  in.batch = static_cast<int>(obs.cols());
+  in.obs = obs_copy.data();
+  in.actions = actions;
+  in.old_log_prob = old_log_prob;
+  in.advantages = advantages;
+  in.returns = returns;
+  in.clip_range = c.clip_range;
+  in.ent_coef = c.ent_coef;
+  in.vf_coef = c.vf_coef;
+  in.normalize_advantage = c.normalize_advantage;
+  AutogradResult r;
+  torch_plugin().autograd(in, r);
+  grad = Eigen::Map<const Eigen::VectorXf>(r.grad.data(), static_cast<Eigen::Index>(r.grad.size()));
   PpoLosses out;
-  out.loss = t.loss.item<double>();
-  out.policy_loss = t.policy_loss.item<double>();
-  out.value_loss = t.value_loss.item<double>();
-  out.entropy = -t.entropy_loss.item<double>();
-  const auto log_ratio = ev.log_prob - vec(old_log_prob);
-  out.approx_kl = ((torch::exp(log_ratio) - 1) - log_ratio).mean().item<double>();
-  out.clip_fraction = ((t.ratio - 1).abs() > c.clip_range).to(torch::kFloat32).mean().item<double>();
+  out.loss = r.loss;
+  out.policy_loss = r.policy_loss;
+  out.value_loss = r.value_loss;
+  out.entropy = r.entropy;
+  out.approx_kl = r.approx_kl;
+  out.clip_fraction = r.clip_fraction;
   return out;
 }
 
 Ppo::Ppo(ActorCritic& policy, const PpoConfig& config)
-    : policy_(policy), c_(config), adam_(policy.params().numel(), config.learning_rate, config.adam_eps) {}
+    : policy_(policy), c_(config), adam_(static_cast<std::int64_t>(policy.params().size()), config.learning_rate, config.adam_eps) {}
 
 PpoLosses Ppo::update(const RolloutBuffer& buffer, std::mt19937_64& rng, double progress_remaining) {
   // This update's learning rate and clip range (constant schedules: the config's own bits).
@@ -156,7 +157,7 @@ PpoLosses Ppo::update(const RolloutBuffer& buffer, std::mt19937_64& rng, double 
   const int d = policy_.obs_dim();
   // The buffer's n x D row-major observations are D x n columns.
   const Eigen::Map<const Eigen::MatrixXf> all_obs(buffer.obs().data(), d, n);
-  float* params = policy_.params().data_ptr<float>();
+  float* params = policy_.params().data();
 
   PpoLosses out;
   std::vector<int> order(n);

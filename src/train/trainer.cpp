@@ -233,7 +233,7 @@ class TrainingRun {
 
   const ObsNormalizer* normalizer() const { return obs_norm_ ? &*obs_norm_ : nullptr; }
   // The policy file's module: raw states in, newtons out, the normaliser (frozen) folded in.
-  torch::jit::Module exported_actor() const { return actor_module(policy_, f_max_, normalizer()); }
+  PolicyModuleSpec exported_actor() const { return actor_module(policy_, f_max_, normalizer()); }
 
   // The observations the envs now show, counted by the normaliser (SB3: every observation a
   // step or reset returns, before it is normalised).
@@ -419,8 +419,8 @@ class TrainingRun {
     // The schedules follow the timesteps done, a counter of the resume state.
     const PpoLosses losses = ppo_.update(buffer_, rng_shuffle_, progress_remaining(loop_.timesteps, budget_));
     update_s_ += seconds_since(t_update);
-    require_finite_training(losses.loss, policy_.params().data_ptr<float>(),
-                            static_cast<std::size_t>(policy_.params().numel()), loop_.timesteps,
+    require_finite_training(losses.loss, policy_.params().data(),
+                            policy_.params().size(), loop_.timesteps,
                             config_.ppo.learning_rate);
     loop_.last_loss = losses.loss;
     loop_.has_loss = true;
@@ -492,8 +492,8 @@ class TrainingRun {
   ResumeState snapshot() {  // not const: the optimiser and batch expose their state mutably
     ResumeState s;
     static_cast<RunCounters&>(s) = loop_;
-    const float* p = policy_.params().data_ptr<float>();
-    s.params.assign(p, p + policy_.params().numel());
+    const float* p = policy_.params().data();
+    s.params.assign(p, p + policy_.params().size());
     const auto& m = ppo_.optimizer().exp_avg();
     s.adam_m.assign(m.data(), m.data() + m.size());
     const auto& v = ppo_.optimizer().exp_avg_sq();
@@ -518,8 +518,8 @@ class TrainingRun {
     auto require = [](bool ok, const std::string& what) {
       if (!ok) throw UserError("resume state does not match the run's config.toml: " + what);
     };
-    require(static_cast<std::int64_t>(s.params.size()) == policy_.params().numel(),
-            fmt::format("{} parameters, the network has {}", s.params.size(), policy_.params().numel()));
+    require(s.params.size() == policy_.params().size(),
+            fmt::format("{} parameters, the network has {}", s.params.size(), policy_.params().size()));
     require(static_cast<int>(s.episode_steps.size()) == K_, fmt::format("{} copies, config has {}", s.episode_steps.size(), K_));
     require(static_cast<long>(s.env_states.size()) == static_cast<long>(K_) * D_,
             fmt::format("{} state values, {} copies x {} expected", s.env_states.size(), K_, D_));
@@ -552,8 +552,7 @@ class TrainingRun {
       throw UserError(fmt::format("the run in '{}' already succeeded", run_dir_));
     static_cast<RunCounters&>(loop_) = s;
     wall_before_ = s.wall_s;
-    torch::NoGradGuard no_grad;
-    std::memcpy(policy_.params().data_ptr<float>(), s.params.data(), s.params.size() * sizeof(float));
+    std::memcpy(policy_.params().data(), s.params.data(), s.params.size() * sizeof(float));
     ppo_.optimizer().exp_avg() = Eigen::Map<const Eigen::VectorXf>(s.adam_m.data(), s.adam_m.size());
     ppo_.optimizer().exp_avg_sq() = Eigen::Map<const Eigen::VectorXf>(s.adam_v.data(), s.adam_v.size());
     ppo_.optimizer().steps() = s.adam_steps;

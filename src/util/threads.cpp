@@ -11,12 +11,13 @@
 #include <string>
 
 #include <fmt/format.h>
-#include <torch/utils.h>
 
 #include "nlinkrl/util/error.hpp"
 
 namespace nlinkrl {
 namespace {
+
+int requested = 1;
 
 // OpenBLAS takes a 128 MiB buffer per calling thread at its first matrix product and, when
 // that allocation fails (an address-space limit, `ulimit -v`), retries forever at 100 % CPU
@@ -62,16 +63,10 @@ void use_threads(int threads) {
   // Already loaded by now, so also tell OpenBLAS directly (if it is the BLAS in use).
   using SetThreads = void (*)(int);
   if (auto* set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) set(threads);
-  torch::set_num_threads(threads);
-  // Inter-op threads can be set once per process, before any parallel work.
-  static bool interop_set = false;
-  if (!interop_set) {
-    interop_set = true;
-    try {
-      torch::set_num_interop_threads(1);
-    } catch (const c10::Error&) {
-    }
-  }
+  // LibTorch's pools are set when (and if) its plugin is loaded (io/torch_plugin.hpp).
+  requested = threads;
 }
+
+int requested_threads() { return requested; }
 
 }  // namespace nlinkrl

@@ -12,9 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
-namespace torch::jit {
-struct Module;  // torch/script.h: only checkpoint_manager.cpp, which saves it, needs the type
-}  // namespace torch::jit
+#include "nlinkrl/io/policy_module.hpp"
 
 namespace nlinkrl {
 
@@ -60,7 +58,7 @@ ResumeState read_resume_state(const std::string& text, const std::string& path);
 class CheckpointManager {
  public:
   CheckpointManager(std::string run_dir, int keep);
-  void save(const ResumeState& state, const torch::jit::Module& policy, const nlohmann::json& meta);
+  void save(const ResumeState& state, const PolicyModuleSpec& policy, const nlohmann::json& meta);
   // The newest checkpoint that reads, passes ResumeState::check and `fits` (the run's own
   // checks: sizes for its config). A newer one that does not is named on stderr and the next
   // older one is tried. nullopt when there are no checkpoints; UserError when none is usable.

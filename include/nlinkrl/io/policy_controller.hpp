@@ -1,7 +1,7 @@
 // The Controller for a loaded policy file: the Eigen fast path (MlpController) when the file
-// is one of ours - meta.json kind "ppo" with the NlinkrlActor parameters w0,b0,..., or kind
-// "lqr" with the NlinkrlLqr gain - and its forces agree with the module's on a probe batch;
-// otherwise the TorchScript module itself (any other file keeps working, only slower).
+// is one of ours - read natively (io/native_policy.hpp), or opened by LibTorch and its forces
+// agree with the module's on a probe batch; otherwise the TorchScript module itself (any
+// other file keeps working, only slower).
 #pragma once
 
 #include <memory>
@@ -26,8 +26,8 @@ struct PolicyController {
 };
 
 // One controller for one thread. `want` = kTorchScript forces the module (for checks and
-// timing); kFast falls back to it when extract_mlp declines. The module is cloned when
-// `clone_module` (every thread needs its own copy).
+// timing; it loads LibTorch); kFast falls back to it when the file is not recognised. The
+// module is cloned when `clone_module` (every thread needs its own copy).
 PolicyController make_policy_controller(const LoadedPolicy& policy, ForwardPath want, bool clone_module = false);
 
 }  // namespace nlinkrl

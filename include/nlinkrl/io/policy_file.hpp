@@ -1,19 +1,23 @@
 // Policy files: TorchScript modules whose forward(states[B, 2N+2]) -> force[B, 1] (newtons,
 // within +-f_cart), carrying their metadata as the extra file "meta.json" (links, model
 // parameters, task, action scheme, timesteps, seed, version). Python's torch.jit.load reads
-// them unchanged: tools/check_torchscript.py.
+// them unchanged: tools/check_torchscript.py. nlinkrl's own files are read natively
+// (io/policy_archive.hpp); LibTorch (io/torch_plugin.hpp) writes them and reads any other.
 #pragma once
 
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
-#include <torch/script.h>
 
 #include "nlinkrl/env/pendulum_model.hpp"
 #include "nlinkrl/eval/controller.hpp"
+#include "nlinkrl/eval/mlp_controller.hpp"
 #include "nlinkrl/eval/test_error.hpp"
+#include "nlinkrl/io/policy_module.hpp"
+#include "nlinkrl/io/torch_plugin.hpp"
 
 namespace nlinkrl {
 
@@ -39,31 +43,36 @@ int n_test_from_meta(const nlohmann::json& meta);
 void record_test_error(nlohmann::json& meta, TestError criterion);
 std::optional<TestError> test_error_from_meta(const nlohmann::json& meta);
 
-// Writes module + meta.json atomically (temporary name, then rename).
-void save_policy(const std::string& path, const torch::jit::Module& module, const nlohmann::json& meta);
+// Writes module + meta.json atomically (temporary name, then rename); LibTorch serialises it.
+void save_policy(const std::string& path, const PolicyModuleSpec& module, const nlohmann::json& meta);
 
+// A policy file, opened. nlinkrl's own files (its NlinkrlActor / NlinkrlLqr modules, read
+// natively) carry their fast path; any other file is opened by LibTorch at once (`torch`).
 struct LoadedPolicy {
-  torch::jit::Module module;
   nlohmann::json meta;
+  std::string path;
+  std::shared_ptr<const MlpController> fast;  // null: not recognised (why_not_fast says why)
+  std::string why_not_fast;
+  std::shared_ptr<const PolicyModuleSpec> spec;  // a policy built in memory (in_memory_policy)
+  // The file as LibTorch opened it: at load for a file the native reader does not
+  // recognise, else on first need (--torchscript, a check).
+  struct Torch {
+    std::mutex mutex;
+    std::unique_ptr<TorchPolicy> policy;
+  };
+  std::shared_ptr<Torch> torch = std::make_shared<Torch>();
+  TorchPolicy& torch_policy() const;
 };
 // Throws UserError with one line naming the problem: missing, truncated/corrupt, no meta.
 LoadedPolicy load_policy(const std::string& path);
+// A policy that was never written (robustness's LQR reference), as if loaded from its file.
+LoadedPolicy in_memory_policy(const PolicyModuleSpec& module, const nlohmann::json& meta);
 // The meta.json text of the policy file `path` (named in errors), checked as load_policy does:
 // a JSON object, nlinkrl's format and a readable version, a valid model, task and test_error.
 nlohmann::json parse_policy_meta(const std::string& text, const std::string& path);
 
 // UserError unless the policy's metadata (its model.links, type- and range-checked) is for N links.
 void require_links(const LoadedPolicy& policy, int links);
-
-// A loaded policy as a Controller (the profiling executor is switched off: small graphs).
-class TorchScriptController : public Controller {
- public:
-  explicit TorchScriptController(torch::jit::Module module);
-  void forces(const Eigen::MatrixXd& states, Eigen::VectorXd& forces) override;
-
- private:
-  torch::jit::Module module_;
-  Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rows_;
-};
+void require_links(const nlohmann::json& meta, int links);
 
 }  // namespace nlinkrl

@@ -5,16 +5,16 @@
 // critic's. Continuous: diagonal Gaussian with a state-independent log-std; discrete:
 // two-way categorical (-f, +f).
 //
-// All weights live in ONE flat float tensor (`params`): the optimiser then works on one
-// tensor instead of 13, and the rollout/evaluation path reads the same memory through Eigen
-// maps without calling LibTorch at all (per-op overhead dominates networks this small).
+// All weights live in ONE flat float vector (`params`): the optimiser works on one array
+// instead of 13, and the forward and backward read it through the fixed-order kernels. It is
+// plain storage, not a LibTorch tensor: only the LibTorch plugin (autograd backend, export
+// checks) views it as one (torch/actor_tensors.hpp), so a training never needs LibTorch to run.
 #pragma once
 
 #include <cstdint>
 #include <vector>
 
 #include <Eigen/Core>
-#include <torch/script.h>
 
 #include "nlinkrl/rl/ppo_config.hpp"
 #include "nlinkrl/util/activation.hpp"
@@ -44,17 +44,10 @@ class ActorCritic {
   const NetworkShape& shape() const { return shape_; }
   bool discrete() const { return discrete_; }
   int actor_outputs() const { return discrete_ ? 2 : 1; }
-  torch::Tensor& params() { return params_; }
-  const torch::Tensor& params() const { return params_; }
+  std::vector<float>& params() { return params_; }
+  const std::vector<float>& params() const { return params_; }
 
-  // Training path (autograd), obs [B, D], actions [B, 1] (continuous: unclipped sample;
-  // discrete: index 0 = -f, 1 = +f).
-  struct Evaluation {
-    torch::Tensor log_prob, entropy, value;  // [B] each
-  };
-  Evaluation evaluate_actions(const torch::Tensor& obs, const torch::Tensor& actions) const;
-
-  // Inference path (no LibTorch): obs as D x B float columns.
+  // Inference path: obs as D x B float columns.
   // Actor output: Gaussian mean (continuous) or the two logits (discrete), outputs x B.
   void actor_forward(const Eigen::Ref<const Eigen::MatrixXf>& obs, Eigen::MatrixXf& out) const;
   void critic_forward(const Eigen::Ref<const Eigen::MatrixXf>& obs, Eigen::VectorXf& value) const;
@@ -72,17 +65,14 @@ class ActorCritic {
   void backward(const Tape& tape, bool actor, const Eigen::MatrixXf& d_out, float* grad) const;
   std::int64_t log_std_offset() const { return log_std_offset_; }
 
-  // Layer tensors by name (actor.0.weight ...), views into params, for export.
+  // Where each layer is in params: weight [rows, cols] row-major, then bias [rows].
   struct Layer {
-    std::int64_t offset, rows, cols;  // weight [rows, cols] then bias [rows]
+    std::int64_t offset, rows, cols;
   };
   const std::vector<Layer>& actor_layers() const { return actor_; }
   const std::vector<Layer>& critic_layers() const { return critic_; }
-  torch::Tensor weight(const Layer& l) const;
-  torch::Tensor bias(const Layer& l) const;
 
  private:
-  torch::Tensor mlp(const torch::Tensor& x, const std::vector<Layer>& layers) const;
   // The forward in util/fixed_dense's order: the same bits for a column alone or in a batch.
   void mlp_forward(const Eigen::Ref<const Eigen::MatrixXf>& x, const std::vector<Layer>& layers,
                    std::vector<Eigen::MatrixXf>& h, Eigen::MatrixXf& out) const;
@@ -92,7 +82,7 @@ class ActorCritic {
   bool discrete_;
   std::vector<Layer> actor_, critic_;
   std::int64_t log_std_offset_ = -1;
-  torch::Tensor params_;
+  std::vector<float> params_;
   mutable std::vector<Eigen::MatrixXf> h_, dz_;  // scratch
   mutable Eigen::MatrixXf value_out_, x_copy_;
 };

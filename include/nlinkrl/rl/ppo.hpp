@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <random>
 
+#include "nlinkrl/io/torch_plugin.hpp"
 #include "nlinkrl/rl/ppo_config.hpp"
 #include "nlinkrl/rl/actor_critic.hpp"
 #include "nlinkrl/rl/flat_adam.hpp"
@@ -28,10 +29,13 @@ struct PpoLosses {
 PpoLosses ppo_gradient(const ActorCritic& policy, const Eigen::Ref<const Eigen::MatrixXf>& obs,
                        const float* actions, const float* old_log_prob, const float* advantages,
                        const float* returns, const PpoConfig& c, Eigen::VectorXf& grad);
-// The same through LibTorch's autograd.
+// The same through LibTorch's autograd (its plugin, io/torch_plugin.hpp, loaded on first use).
 PpoLosses ppo_gradient_autograd(ActorCritic& policy, const Eigen::Ref<const Eigen::MatrixXf>& obs,
                                 const float* actions, const float* old_log_prob, const float* advantages,
                                 const float* returns, const PpoConfig& c, Eigen::VectorXf& grad);
+
+// The network's parameter layout for the plugin's autograd (no minibatch yet).
+AutogradBatch autograd_layout(const ActorCritic& policy);
 
 class Ppo {
  public:

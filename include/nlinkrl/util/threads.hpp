@@ -5,5 +5,7 @@
 namespace nlinkrl {
 
 void use_threads(int threads = 1);
+// The last use_threads() count (1 before any), for LibTorch's pools when its plugin loads.
+int requested_threads();
 
 }  // namespace nlinkrl

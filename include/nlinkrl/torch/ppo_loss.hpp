@@ -1,5 +1,5 @@
-// The autograd backend's loss for one minibatch (ppo.cpp), private to rl/ and its tests
-// (tests/test_rl.cpp checks it against hand-worked values).
+// The PPO loss in LibTorch tensors, for the autograd backend (ppo.backend = "torch") and the
+// tests that check the analytic gradient against it.
 #pragma once
 
 #include <torch/script.h>
@@ -8,7 +8,6 @@
 
 namespace nlinkrl {
 
-// The three loss terms of PPO's objective and their sum (loss), with the probability ratio.
 struct PpoLossTerms {
   torch::Tensor policy_loss, value_loss, entropy_loss, loss, ratio;
 };
