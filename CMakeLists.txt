@@ -68,9 +68,9 @@ set(NLINKRL_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter
 
 # The build is split by what a file includes: the LibTorch headers take a 470 MB precompiled
 # header, whose loading alone costs more than compiling a file that needs only Eigen. So the
-# precompiled LibTorch header is used only by the targets and files that include LibTorch
-# (directly or through io/policy_file.hpp, rl/actor_critic.hpp, rl/actor_export.hpp,
-# io/lqr_policy.hpp): the *_TORCH lists below. A file on the wrong list still builds, only slower.
+# precompiled LibTorch header is used only by the plugin (src/torch/) and the test files that
+# include LibTorch (directly or through nlinkrl/torch/*.hpp): NLINKRL_TEST_TORCH below. A file
+# on the wrong list still builds, only slower.
 #
 # A clean build compiles each target as a few combined ("unity") files: loading the header
 # costs ~5 s per file and the same Eigen/LibTorch/Catch2 templates were instantiated in every
@@ -114,7 +114,7 @@ endif()
 # policy metadata and finding the drawing scripts of a build that is not installed.
 configure_file(cmake/build_info.hpp.in ${CMAKE_BINARY_DIR}/generated/nlinkrl/build_info.hpp @ONLY)
 
-# Parts without LibTorch: util, env, curriculum, eval, config.
+# Parts without LibTorch (none but src/torch/ has it): util, env, curriculum, eval, config.
 file(GLOB_RECURSE NLINKRL_CORE_SOURCES CONFIGURE_DEPENDS
   src/util/*.cpp src/env/*.cpp src/curriculum/*.cpp src/eval/*.cpp src/config/*.cpp)
 add_library(nlinkrl_core STATIC ${NLINKRL_CORE_SOURCES})
@@ -219,7 +219,7 @@ endif()
 enable_testing()
 # Not recursive: tests/fuzz/ holds libFuzzer targets with their own main (tools/fuzz.sh).
 file(GLOB NLINKRL_TEST_SOURCES CONFIGURE_DEPENDS tests/*.cpp)
-set(NLINKRL_TEST_TORCH test_cli test_export test_fast_forward test_io test_lqr test_net_options test_normalizer test_reliability
+set(NLINKRL_TEST_TORCH test_cli test_export test_native_policy test_fast_forward test_io test_lqr test_net_options test_normalizer test_reliability
     test_rl test_train test_zone)
 nlinkrl_skip_pch("${NLINKRL_TEST_SOURCES}" "${NLINKRL_TEST_TORCH}")
 # The test files compile as an object library, so they need not wait for the `nlinkrl` binary
@@ -265,6 +265,19 @@ add_test(NAME layers_catches_back_edge COMMAND /usr/bin/python3 ${CMAKE_SOURCE_D
          --root ${CMAKE_SOURCE_DIR}/tests/fixtures/back_edge)
 set_tests_properties(layers_catches_back_edge PROPERTIES
   PASS_REGULAR_EXPRESSION "back_edge.cpp:3: env includes rl")
+# ... and a LibTorch header outside the plugin's part src/torch/.
+add_test(NAME layers_catches_torch_outside COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/check_layers.py
+         --root ${CMAKE_SOURCE_DIR}/tests/fixtures/torch_outside)
+set_tests_properties(layers_catches_torch_outside PROPERTIES
+  PASS_REGULAR_EXPRESSION "torch_outside.cpp:3: eval includes a LibTorch header")
+
+# LibTorch only where used: `--version`, `eval` of a shipped file and `import nlinkrl` with
+# load_policy never map it; export, foreign TorchScript files, --torchscript and the autograd
+# backend load it and work; a missing plugin is one line and exit 2 only there.
+add_test(NAME torch_only_where_used
+  COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/python/test_torch_edges.py --nlinkrl $<TARGET_FILE:nlinkrl>
+          --models ${CMAKE_SOURCE_DIR}/models --pythonpath ${CMAKE_BINARY_DIR}/python)
+set_tests_properties(torch_only_where_used PROPERTIES TIMEOUT 600)
 
 # Python interop: Debian's python3-torch loads a policy file and reproduces its forces.
 set(NLINKRL_INTEROP_POLICY "${CMAKE_SOURCE_DIR}/models/ppo_1link.pt")

@@ -1,5 +1,6 @@
 """pip install . (or pip install --no-build-isolation .): the nlinkrl Python package with its
-native extension, built by this repository's CMake (Debian's LibTorch, Eigen, pybind11-dev;
+native extension and the LibTorch plugin it opens for TorchScript files, built by this
+repository's CMake (Debian's LibTorch, Eigen, pybind11-dev;
 tools/setup.sh installs them). Nothing is downloaded: the build needs only Debian's
 python3-setuptools (there is deliberately no pyproject.toml, whose isolated build would fetch
 setuptools from an index).
@@ -31,13 +32,17 @@ class CMakeBuild(build_ext):
             subprocess.check_call(["cmake", "-S", ROOT, "-B", build, *generator,
                                    "-DCMAKE_BUILD_TYPE=" + os.environ.get("CMAKE_BUILD_TYPE", "Release")])
         jobs = os.environ.get("CMAKE_BUILD_PARALLEL_LEVEL") or str(os.cpu_count() or 1)
-        subprocess.check_call(["cmake", "--build", build, "--target", "nlinkrl_python", "-j", jobs])
+        # The module and the LibTorch plugin it opens on first use (TorchScript files).
+        subprocess.check_call(["cmake", "--build", build, "--target", "nlinkrl_python", "nlinkrl_torch_plugin",
+                               "-j", jobs])
         built = glob.glob(os.path.join(build, "python", "nlinkrl", "_nlinkrl*.so"))
         if len(built) != 1:
             raise RuntimeError(f"nlinkrl: expected one _nlinkrl*.so in {build}/python/nlinkrl, found {built}")
         target = self.get_ext_fullpath(ext.name)
         os.makedirs(os.path.dirname(target), exist_ok=True)
         shutil.copyfile(built[0], target)
+        plugin = os.path.join(build, "libnlinkrl_torch.so")  # beside the module: found there first
+        shutil.copyfile(plugin, os.path.join(os.path.dirname(target), "libnlinkrl_torch.so"))
 
 
 setup(

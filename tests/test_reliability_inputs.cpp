@@ -248,8 +248,8 @@ TEST_CASE("a failing drawing script or benchmark filter: one line on stderr, not
 
 // Issue 38 class 6: under an address-space limit OpenBLAS's allocator used to retry forever at
 // 100 % CPU (and LibTorch's thread pool to wait for a thread it could not start). Now the room
-// is checked first (util/threads.cpp): one line and exit 2, or the command runs; never a spin.
-// The limits bracket this machine's threshold (about 900 MB); timeout 60 marks a spin.
+// is checked first (util/threads.cpp, when LibTorch's plugin is loaded): one line and exit 2,
+// or the command runs; never a spin. Timeout 60 marks a spin.
 TEST_CASE("an address-space limit is one line or a run, never a spin", "[reliability][inputs][ulimit]") {
 #ifdef NLINKRL_TEST_SANITIZED
   WARN("skipped in the sanitized build: ASan's shadow memory cannot start under ulimit -v");
@@ -257,8 +257,12 @@ TEST_CASE("an address-space limit is one line or a run, never a spin", "[reliabi
 #endif
   const std::string dir = nlinkrl::test::fresh_dir("rel", "ulimit", true);
   int refused = 0;
-  for (const char* limit : {"800000", "900000", "1200000"}) {
+  // The commands on the fast path do not load LibTorch (nor OpenBLAS), so they run under all
+  // three limits; --torchscript loads its plugin, whose loader checks the room once LibTorch
+  // is mapped (it needs about 750 MB, the limits below bracket that).
+  for (const char* limit : {"600000", "700000", "800000", "900000", "1200000"}) {
     for (const std::string& cmd : {"eval " + kPolicyIn + " --tests 2 --n-eval 50",
+                                   "eval " + kPolicyIn + " --tests 2 --n-eval 50 --torchscript",
                                    "zone " + kPolicyIn + " --grid 2 --tests-per-cell 1 --n-eval 50 --no-plot --out " + dir + "/z",
                                    "animate " + kPolicyIn + " --seconds 0.2 --fps 5 --out " + dir + "/a.gif"}) {
       const std::string shell = std::string("ulimit -v ") + limit + "; exec timeout 60 " + NLINKRL_BINARY + " " + cmd;
@@ -273,12 +277,14 @@ TEST_CASE("an address-space limit is one line or a run, never a spin", "[reliabi
       CHECK(r.code != 124);  // timeout: the spin
       if (r.code == 2) {
         CHECK(count_lines(r.out) == 1);
-        CHECK_THAT(r.out, Catch::StartsWith("nlinkrl: error: the address-space limit (ulimit -v "));
+        // Short of room for the buffers, or (lower still) for LibTorch's libraries themselves.
+        CHECK_THAT(r.out, Catch::StartsWith("nlinkrl: error: the address-space limit (ulimit -v ") ||
+                              Catch::Contains("cannot be loaded: "));
         ++refused;
       } else {
         CHECK(r.code == 0);
       }
     }
   }
-  CHECK(refused >= 3);  // 800000 (this issue's case) is refused for each command
+  CHECK(refused >= 2);  // 600000 and 700000 with --torchscript (the spin without the check)
 }

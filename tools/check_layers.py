@@ -2,7 +2,9 @@
 """Fails (exit 1) when an include runs back up nlinkrl's layer order (docs/architecture.md).
 
 Each part of include/nlinkrl/<part>/ and src/<part>/ may include only its own part and the
-parts to its left in LAYERS; cli and python are the two front ends on top. Run by ctest
+parts to its left in LAYERS; cli and python are the two front ends on top. LibTorch's headers
+are included only in the part "torch" (the plugin libnlinkrl_torch.so, opened on first use),
+and no front end includes that part: the executable and the Python module do not link LibTorch. Run by ctest
 (`layers`); `tools/check_layers.py --graph` prints the part-to-part include edges.
 """
 import argparse
@@ -10,9 +12,12 @@ import pathlib
 import re
 import sys
 
-LAYERS = ["util", "env", "curriculum", "eval", "io", "rl", "config", "train", "sweep", "cli"]
+LAYERS = ["util", "env", "curriculum", "eval", "io", "rl", "config", "train", "sweep", "torch", "cli"]
 TOP = {"python": len(LAYERS)}  # beside cli: the bindings may include any layer, none includes them
 INCLUDE = re.compile(r'^\s*#\s*include\s*"nlinkrl/([A-Za-z0-9_]+)/([^"]+)"')
+TORCH_HEADER = re.compile(r'^\s*#\s*include\s*<(torch|ATen|c10|caffe2)/')
+TORCH_PART = "torch"
+FRONT_ENDS = {"cli", "python"}
 
 
 def rank(part):
@@ -41,6 +46,9 @@ def main():
                 problems.append(f"{path.relative_to(root)}: part '{part}' is not in the layer list")
                 continue
             for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+                if part != TORCH_PART and TORCH_HEADER.match(line):
+                    problems.append(f"{path.relative_to(root)}:{n}: {part} includes a LibTorch header"
+                                    f" (only src/torch/, the plugin, may)")
                 m = INCLUDE.match(line)
                 if not m or m.group(1) == part:
                     continue
@@ -49,6 +57,9 @@ def main():
                 there = rank(other)
                 if there is None:
                     problems.append(f"{path.relative_to(root)}:{n}: includes unknown part '{other}'")
+                elif part in FRONT_ENDS and other == TORCH_PART:
+                    problems.append(f"{path.relative_to(root)}:{n}: {part} includes the LibTorch plugin's"
+                                    f" '{m.group(1)}/{m.group(2)}' (it is opened with dlopen, never linked)")
                 elif there > here or other in TOP:
                     problems.append(f"{path.relative_to(root)}:{n}: {part} includes {other}"
                                     f" ('{m.group(1)}/{m.group(2)}'), which is above it")

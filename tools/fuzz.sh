@@ -21,7 +21,7 @@ source "$root/tools/sanitizers/env.sh"
 
 # target:max_len (bytes): a little above the largest seed; resume files carry RNG states as text.
 targets=(config:4096 sweep_spec:4096 policy_meta:4096 policy_meta_fields:4096 resume_state:32768 force_csv:1024
-         results_csv:2048)
+         results_csv:2048 policy_file:65536)
 mkdir -p "$build/artifacts"
 # One target: its kept regression inputs once, then fuzzing from the committed corpus (new
 # inputs go to a scratch corpus in the build folder; the committed one is only read). Writes

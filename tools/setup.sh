@@ -6,6 +6,7 @@ PACKAGES=(
   build-essential cmake ninja-build
   libtorch-dev libeigen3-dev libfmt-dev catch2 libcli11-dev libtomlplusplus-dev
   nlohmann-json3-dev libbenchmark-dev
+  zlib1g-dev                             # the native policy-file reader (TorchScript's compressed records)
   libopenblas0-pthread libopenblas-dev  # without it LibTorch uses the ~3x slower reference BLAS
   libmujoco-dev                          # independent reference: tests and `nlinkrl bench env`
   python3 python3-torch python3-numpy python3-matplotlib

@@ -75,6 +75,7 @@ std::optional<std::string> ZipArchive::read(const std::string& name) const {
     if (e.compressed != e.size) return std::nullopt;
     out = bytes_.substr(e.offset, e.size);
   } else if (e.method == 8) {
+    if (e.size > 1032 * e.compressed + 1024) return std::nullopt;  // beyond deflate's largest ratio
     out.resize(e.size);
     z_stream s{};
     if (inflateInit2(&s, -MAX_WBITS) != Z_OK) return std::nullopt;  // raw deflate
@@ -178,7 +179,8 @@ struct Unpickler {
     std::int64_t numel = 1, expect = 1;
     std::vector<std::int64_t> strides;
     for (const V& d : size->items) {
-      if (d->type != Value::Type::kInt || d->i < 0 || d->i > (std::int64_t{1} << 31)) return fail("a tensor size");
+      if (d->type != Value::Type::kInt || d->i < 0) return fail("a tensor size");
+      if (d->i > 0 && numel > storage->numel / d->i) return fail("a tensor beyond its storage");  // no overflow
       t->shape.push_back(d->i);
       numel *= d->i;
     }
@@ -319,6 +321,8 @@ struct Unpickler {
           const std::string& dtype = pid->items[1]->text;
           if (dtype != "torch FloatStorage" && dtype != "torch DoubleStorage")
             return fail(fmt::format("a storage of type '{}'", dtype));
+          // At most what a policy file can hold (kMaxPolicyInput bytes): no overflow below.
+          if (pid->items[4]->i < 0 || pid->items[4]->i > (std::int64_t{1} << 32)) return fail("a storage size");
           V s = make(Value::Type::kStorage);
           s->text = dtype.substr(6);
           s->key = pid->items[2]->text;

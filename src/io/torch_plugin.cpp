@@ -80,6 +80,8 @@ struct Loader {
       error = fmt::format("the LibTorch plugin '{}' has no entry point '{}'", path, kTorchPluginSymbol);
       return;
     }
+    // LibTorch and OpenBLAS are mapped now: is there still room for OpenBLAS's buffers?
+    require_blas_address_space(requested_threads());
     plugin = entry(kTorchPluginInterface);
     if (!plugin) {
       error = fmt::format("the LibTorch plugin '{}' is of another nlinkrl build (interface version)", path);

@@ -23,13 +23,14 @@ int requested = 1;
 // that allocation fails (an address-space limit, `ulimit -v`), retries forever at 100 % CPU
 // instead of failing (and LibTorch's thread pool waits forever for a thread it could not
 // start). Under such a limit the room for it (with a margin for what LibTorch
-// maps meanwhile) is reserved once and released before the first product: short of it, one
-// line instead of a spin. No limit, no check.
+// maps meanwhile) is reserved and released before the first product - at the start and again
+// once LibTorch's plugin is loaded (io/torch_plugin.cpp): short of it, one line instead of a
+// spin. No limit, no check.
 constexpr std::size_t kBlasRoomPerThread = std::size_t{192} << 20;
 
+}  // namespace
+
 void require_blas_address_space(int threads) {
-  static bool checked = false;
-  if (checked) return;
   rlimit limit{};
   if (::getrlimit(RLIMIT_AS, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) return;
   const std::size_t need = kBlasRoomPerThread * static_cast<std::size_t>(threads);
@@ -46,21 +47,16 @@ void require_blas_address_space(int threads) {
     ::_exit(2);
   }
   ::munmap(room, need);
-  checked = true;
 }
-
-}  // namespace
 
 void use_threads(int threads) {
   // More threads than this only contend (a node has at most a few hundred cores).
   if (threads < 1 || threads > 256) throw UserError(fmt::format("--threads must be in 1..256, got {}", threads));
-  // Before LibTorch's pools too: short of room, its pthreadpool waits forever for a thread
-  // that could not be created.
-  require_blas_address_space(threads);
-  // OpenBLAS reads its variable when first used; set it before any matrix product.
+  // OpenBLAS comes with LibTorch's plugin, whose loader checks its room under an address-space
+  // limit (require_blas_address_space); it reads its variable when loaded.
   setenv("OPENBLAS_NUM_THREADS", std::to_string(threads).c_str(), 1);
   setenv("OMP_NUM_THREADS", std::to_string(threads).c_str(), 1);
-  // Already loaded by now, so also tell OpenBLAS directly (if it is the BLAS in use).
+  // If it is already loaded, also tell OpenBLAS directly.
   using SetThreads = void (*)(int);
   if (auto* set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) set(threads);
   // LibTorch's pools are set when (and if) its plugin is loaded (io/torch_plugin.hpp).
