@@ -1,6 +1,9 @@
 #include "nlinkrl/io/checkpoint_manager.hpp"
 
 #include <algorithm>
+#include <deque>
+#include <mutex>
+#include <thread>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +14,7 @@
 #include <fmt/format.h>
 
 #include "nlinkrl/io/policy_file.hpp"
+#include "nlinkrl/io/torch_plugin.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/json_integer.hpp"
@@ -101,14 +105,14 @@ void ResumeState::check() const {
   }
 }
 
-CheckpointManager::CheckpointManager(std::string run_dir, int keep) : run_dir_(std::move(run_dir)), keep_(keep) {}
+namespace {
 
-std::vector<long> CheckpointManager::saved_timesteps() const {
+std::vector<long> saved_timesteps(const std::string& dir) {
   std::vector<long> out;
   std::error_code ec;
-  if (!fs::is_directory(checkpoint_dir(), ec)) return out;
+  if (!fs::is_directory(dir, ec)) return out;
   static const std::regex name(R"(resume_(\d+)\.json)");
-  for (const auto& entry : fs::directory_iterator(checkpoint_dir(), ec)) {
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
     std::smatch m;
     const std::string file = entry.path().filename().string();
     if (std::regex_match(file, m, name)) out.push_back(std::stol(m[1]));
@@ -117,22 +121,101 @@ std::vector<long> CheckpointManager::saved_timesteps() const {
   return out;
 }
 
+std::string checkpoint_path(const std::string& dir, const char* kind, long t, const char* ext) {
+  return fmt::format("{}/{}_{:010d}.{}", dir, kind, t, ext);
+}
+
+}  // namespace
+
+// The queue of checkpoints waiting for LibTorch, and the thread that writes them in order.
+struct CheckpointManager::Writer {
+  // One checkpoint: the policy file, then the resume file (it marks the checkpoint complete),
+  // then the oldest beyond `keep` removed.
+  struct Checkpoint {
+    std::string dir;
+    int keep = 0;
+    long timesteps = 0;
+    PolicyModuleSpec policy;
+    nlohmann::json meta;
+    std::string resume;
+
+    void write() const {
+      save_policy(checkpoint_path(dir, "policy", timesteps, "pt"), policy, meta);
+      write_file_atomic(checkpoint_path(dir, "resume", timesteps, "json"), resume);
+      auto all = saved_timesteps(dir);
+      std::error_code ec;
+      while (static_cast<int>(all.size()) > keep) {
+        fs::remove(checkpoint_path(dir, "resume", all.front(), "json"), ec);
+        fs::remove(checkpoint_path(dir, "policy", all.front(), "pt"), ec);
+        all.erase(all.begin());
+      }
+    }
+  };
+
+  std::mutex mutex;
+  std::deque<Checkpoint> queue;
+  std::thread thread;
+  bool running = false;
+  std::string error;  // the first failure; nothing more is written after it
+
+  void drain() {
+    for (;;) {
+      Checkpoint c;
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (queue.empty() || !error.empty()) {
+          queue.clear();
+          running = false;
+          return;
+        }
+        c = std::move(queue.front());
+        queue.pop_front();
+      }
+      try {
+        c.write();
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> lock(mutex);
+        error = e.what();
+      }
+    }
+  }
+};
+
+CheckpointManager::CheckpointManager(std::string run_dir, int keep)
+    : run_dir_(std::move(run_dir)), keep_(keep), writer_(std::make_unique<Writer>()) {}
+
+CheckpointManager::~CheckpointManager() {
+  if (writer_->thread.joinable()) writer_->thread.join();
+}
+
 void CheckpointManager::save(const ResumeState& state, const PolicyModuleSpec& policy,
                              const nlohmann::json& meta) {
   std::error_code ec;
   fs::create_directories(checkpoint_dir(), ec);
   if (ec) throw UserError(fmt::format("cannot create '{}': {}", checkpoint_dir(), ec.message()));
-  auto path = [&](const char* kind, long t, const char* ext) {
-    return fmt::format("{}/{}_{:010d}.{}", checkpoint_dir(), kind, t, ext);
-  };
-  save_policy(path("policy", state.timesteps, "pt"), policy, meta);
-  write_file_atomic(path("resume", state.timesteps, "json"), state.to_json().dump());
-  auto all = saved_timesteps();
-  while (static_cast<int>(all.size()) > keep_) {
-    fs::remove(path("resume", all.front(), "json"), ec);
-    fs::remove(path("policy", all.front(), "pt"), ec);
-    all.erase(all.begin());
+  Writer::Checkpoint c{checkpoint_dir(), keep_, state.timesteps, policy, meta, state.to_json().dump()};
+  Writer& w = *writer_;
+  {
+    std::lock_guard<std::mutex> lock(w.mutex);
+    if (!w.error.empty()) throw UserError(w.error);
+    if (w.running || !torch_plugin_loaded()) {
+      w.queue.push_back(std::move(c));
+      if (!w.running) {
+        if (w.thread.joinable()) w.thread.join();  // it has left drain(): never holds the lock again
+        w.running = true;
+        w.thread = std::thread([&w] { w.drain(); });
+      }
+      return;
+    }
   }
+  c.write();  // nothing queued: in order, here
+}
+
+void CheckpointManager::wait() {
+  Writer& w = *writer_;
+  if (w.thread.joinable()) w.thread.join();
+  std::lock_guard<std::mutex> lock(w.mutex);
+  if (!w.error.empty()) throw UserError(w.error);
 }
 
 ResumeState read_resume_state(const std::string& text, const std::string& path) {
@@ -149,7 +232,7 @@ ResumeState read_resume_state(const std::string& text, const std::string& path) 
 }
 
 std::optional<ResumeState> CheckpointManager::latest(const std::function<void(const ResumeState&)>& fits) const {
-  const auto all = saved_timesteps();
+  const auto all = saved_timesteps(checkpoint_dir());
   if (all.empty()) return std::nullopt;
   std::string newest_problem;
   for (auto t = all.rbegin(); t != all.rend(); ++t) {

@@ -390,7 +390,7 @@ std::optional<ArchiveModule> read_archive_module(const ZipArchive& zip, std::str
     if (why) *why = "no readable data.pkl";
     return std::nullopt;
   }
-  Unpickler u{*pkl, zip, {}};
+  Unpickler u{*pkl, zip, {}, false, 0, {}, {}};
   const bool ok = u.run();
   if (truncated) *truncated = u.truncated;
   if (!ok || u.stack.size() != 1 || u.stack.back()->type != Value::Type::kObject) {

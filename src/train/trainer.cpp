@@ -595,6 +595,7 @@ class TrainingRun {
 
   // The final policy, re-tested on fresh initial states (one pass is not proof).
   TrainSummary finish() {
+    checkpoints_.wait();  // the checkpoints are on disk before policy.pt
     save_policy(run_dir_ + "/policy.pt", exported_actor(), meta());
     TrainSummary out;
     for (int set = 0; set < config_.eval.reeval_sets; ++set) {

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -58,7 +59,16 @@ ResumeState read_resume_state(const std::string& text, const std::string& path);
 class CheckpointManager {
  public:
   CheckpointManager(std::string run_dir, int keep);
+  ~CheckpointManager();  // waits for the checkpoints still being written
+  CheckpointManager(const CheckpointManager&) = delete;
+  CheckpointManager& operator=(const CheckpointManager&) = delete;
+  // Writes the checkpoint. While LibTorch's plugin, which writes the policy file, is still
+  // loading (a training's first seconds), the checkpoint is queued instead and written, in
+  // order, by a thread that waits for it: the training does not wait for LibTorch.
   void save(const ResumeState& state, const PolicyModuleSpec& policy, const nlohmann::json& meta);
+  // Every saved checkpoint on disk (before the run's final files); UserError (one line) of
+  // the first that could not be written. save() reports it too.
+  void wait();
   // The newest checkpoint that reads, passes ResumeState::check and `fits` (the run's own
   // checks: sizes for its config). A newer one that does not is named on stderr and the next
   // older one is tried. nullopt when there are no checkpoints; UserError when none is usable.
@@ -66,9 +76,10 @@ class CheckpointManager {
   std::string checkpoint_dir() const { return run_dir_ + "/checkpoints"; }
 
  private:
-  std::vector<long> saved_timesteps() const;
+  struct Writer;
   std::string run_dir_;
   int keep_;
+  std::unique_ptr<Writer> writer_;
 };
 
 }  // namespace nlinkrl
