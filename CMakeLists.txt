@@ -183,7 +183,10 @@ set_target_properties(nlinkrl_torch_plugin PROPERTIES OUTPUT_NAME nlinkrl_torch 
 target_compile_options(nlinkrl_torch_plugin PRIVATE ${NLINKRL_WARNINGS})
 # Its copies of nlinkrl's libraries stay private: only the entry point is exported.
 target_link_libraries(nlinkrl_torch_plugin PRIVATE nlinkrl_torch_impl)
-target_link_options(nlinkrl_torch_plugin PRIVATE -Wl,--exclude-libs,ALL -Wl,--no-undefined)
+target_link_options(nlinkrl_torch_plugin PRIVATE -Wl,--exclude-libs,ALL)
+if(NOT NLINKRL_SANITIZE AND NOT NLINKRL_FUZZ)
+  target_link_options(nlinkrl_torch_plugin PRIVATE -Wl,--no-undefined)  # a missing symbol fails here, not at dlopen
+endif()
 target_precompile_headers(nlinkrl_torch_plugin REUSE_FROM nlinkrl_torch_impl)
 
 # The sweep runs trainings (train()) but includes no LibTorch header.

@@ -5,6 +5,7 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cstddef>
 #include <cstdio>
 #include <cstdlib>
@@ -17,7 +18,7 @@
 namespace nlinkrl {
 namespace {
 
-int requested = 1;
+std::atomic<int> requested{1};  // sweep workers call use_threads at once
 
 // OpenBLAS takes a 128 MiB buffer per calling thread at its first matrix product and, when
 // that allocation fails (an address-space limit, `ulimit -v`), retries forever at 100 % CPU
