@@ -1,6 +1,5 @@
-// A policy file opened behind a LibTorch-free interface, for code that must not compile the
-// LibTorch headers (the Python module): its controller (Eigen fast path, TorchScript
-// fallback), the system it was made for, and its metadata as JSON text.
+// A policy file opened for the Python module: its controller (Eigen fast path, TorchScript
+// fallback through LibTorch's plugin), the system it was made for, and its metadata as JSON text.
 #pragma once
 
 #include <memory>
