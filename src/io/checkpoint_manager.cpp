@@ -1,9 +1,7 @@
 #include "nlinkrl/io/checkpoint_manager.hpp"
 
 #include <algorithm>
-#include <deque>
 #include <mutex>
-#include <thread>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -127,10 +125,9 @@ std::string checkpoint_path(const std::string& dir, const char* kind, long t, co
 
 }  // namespace
 
-// The queue of checkpoints waiting for LibTorch, and the thread that writes them in order.
+// One checkpoint: the policy file, then the resume file (it marks the checkpoint complete),
+// then the oldest beyond `keep` removed.
 struct CheckpointManager::Writer {
-  // One checkpoint: the policy file, then the resume file (it marks the checkpoint complete),
-  // then the oldest beyond `keep` removed.
   struct Checkpoint {
     std::string dir;
     int keep = 0;
@@ -151,71 +148,44 @@ struct CheckpointManager::Writer {
       }
     }
   };
-
   std::mutex mutex;
-  std::deque<Checkpoint> queue;
-  std::thread thread;
-  bool running = false;
-  std::string error;  // the first failure; nothing more is written after it
+  std::string error;  // the first failure; no checkpoint is written after it
 
-  void drain() {
-    for (;;) {
-      Checkpoint c;
-      {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (queue.empty() || !error.empty()) {
-          queue.clear();
-          running = false;
-          return;
-        }
-        c = std::move(queue.front());
-        queue.pop_front();
-      }
-      try {
-        c.write();
-      } catch (const std::exception& e) {
-        std::lock_guard<std::mutex> lock(mutex);
-        error = e.what();
-      }
-    }
+  std::string failure() {
+    std::lock_guard<std::mutex> lock(mutex);
+    return error;
   }
 };
 
 CheckpointManager::CheckpointManager(std::string run_dir, int keep)
-    : run_dir_(std::move(run_dir)), keep_(keep), writer_(std::make_unique<Writer>()) {}
+    : run_dir_(std::move(run_dir)), keep_(keep), writer_(std::make_shared<Writer>()) {}
 
-CheckpointManager::~CheckpointManager() {
-  if (writer_->thread.joinable()) writer_->thread.join();
-}
+CheckpointManager::~CheckpointManager() = default;
 
 void CheckpointManager::save(const ResumeState& state, const PolicyModuleSpec& policy,
                              const nlohmann::json& meta) {
+  if (std::string e = writer_->failure(); !e.empty()) throw UserError(e);
   std::error_code ec;
   fs::create_directories(checkpoint_dir(), ec);
   if (ec) throw UserError(fmt::format("cannot create '{}': {}", checkpoint_dir(), ec.message()));
-  Writer::Checkpoint c{checkpoint_dir(), keep_, state.timesteps, policy, meta, state.to_json().dump()};
-  Writer& w = *writer_;
-  {
-    std::lock_guard<std::mutex> lock(w.mutex);
-    if (!w.error.empty()) throw UserError(w.error);
-    if (w.running || !torch_plugin_loaded()) {
-      w.queue.push_back(std::move(c));
-      if (!w.running) {
-        if (w.thread.joinable()) w.thread.join();  // it has left drain(): never holds the lock again
-        w.running = true;
-        w.thread = std::thread([&w] { w.drain(); });
-      }
-      return;
+  auto c = std::make_shared<const Writer::Checkpoint>(
+      Writer::Checkpoint{checkpoint_dir(), keep_, state.timesteps, policy, meta, state.to_json().dump()});
+  // Here and now, or (while LibTorch's plugin is being loaded) by the loading thread, in order.
+  after_torch_plugin_load([w = writer_, c] {
+    if (!w->failure().empty()) return;
+    try {
+      c->write();
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> lock(w->mutex);
+      w->error = e.what();
     }
-  }
-  c.write();  // nothing queued: in order, here
+  });
+  if (std::string e = writer_->failure(); !e.empty()) throw UserError(e);
 }
 
 void CheckpointManager::wait() {
-  Writer& w = *writer_;
-  if (w.thread.joinable()) w.thread.join();
-  std::lock_guard<std::mutex> lock(w.mutex);
-  if (!w.error.empty()) throw UserError(w.error);
+  wait_for_torch_plugin_tasks();
+  if (std::string e = writer_->failure(); !e.empty()) throw UserError(e);
 }
 
 ResumeState read_resume_state(const std::string& text, const std::string& path) {

@@ -3,7 +3,10 @@
 #include <dlfcn.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cstdlib>
+#include <deque>
+#include <functional>
 #include <exception>
 #include <mutex>
 #include <thread>
@@ -13,6 +16,7 @@
 
 #include "nlinkrl/build_info.hpp"
 #include "nlinkrl/util/error.hpp"
+#include "nlinkrl/util/fixed_dense.hpp"
 #include "nlinkrl/util/threads.hpp"
 
 namespace nlinkrl {
@@ -46,9 +50,13 @@ std::vector<std::string> candidates() {
 }
 
 struct Loader {
-  std::mutex mutex;
+  std::mutex mutex;  // held while loading
+  std::mutex task_mutex;  // the preload thread and its queue
   std::thread preload;
-  TorchPlugin* plugin = nullptr;
+  bool preloading = false;  // a preload thread is loading or running tasks
+  std::deque<std::function<void()>> tasks;
+  TorchPlugin* plugin = nullptr;  // under `mutex`
+  std::atomic<bool> loaded{false};  // read without the lock, which load() holds for ~0.5 s
   std::string error;  // why it could not be loaded (then every call throws it)
   bool tried = false;
   int applied_threads = -1;  // LibTorch's pool size as last set
@@ -83,6 +91,7 @@ struct Loader {
     // LibTorch and OpenBLAS are mapped now: is there still room for OpenBLAS's buffers?
     require_blas_address_space(requested_threads());
     plugin = entry(kTorchPluginInterface);
+    loaded = plugin != nullptr;
     if (!plugin) {
       error = fmt::format("the LibTorch plugin '{}' is of another nlinkrl build (interface version)", path);
       return;
@@ -103,12 +112,7 @@ Loader& loader() {
 
 TorchPlugin& torch_plugin() {
   Loader& l = loader();
-  std::thread pending;
-  {
-    std::lock_guard<std::mutex> lock(l.mutex);
-    pending = std::move(l.preload);
-  }
-  if (pending.joinable()) pending.join();
+  // Held by a preload while it loads: waiting for the lock is waiting for the load.
   std::lock_guard<std::mutex> lock(l.mutex);
   l.load();
   // Exceptions from dlopen's constructors are not expected; an error string is one line.
@@ -123,18 +127,57 @@ TorchPlugin& torch_plugin() {
 
 void preload_torch_plugin() {
   Loader& l = loader();
-  std::lock_guard<std::mutex> lock(l.mutex);
-  if (l.tried || l.preload.joinable()) return;
+  std::lock_guard<std::mutex> tasks(l.task_mutex);
+  if (l.preloading || l.loaded || l.preload.joinable()) return;
+  l.preloading = true;
+  // dlopen holds the loader's lock for the whole load; this thread's kernels register their
+  // thread-local scratch (which takes that lock) now, not in the middle of it.
+  fixed::prepare_thread();
+  // This thread also runs the tasks queued meanwhile: a thread started while dlopen runs would
+  // wait for it (glibc's loader lock), and so would the training that starts it.
   l.preload = std::thread([&l] {
-    std::lock_guard<std::mutex> inner(l.mutex);
-    l.load();
+    {
+      std::lock_guard<std::mutex> inner(l.mutex);
+      l.load();
+    }
+    for (;;) {
+      std::function<void()> task;
+      {
+        std::lock_guard<std::mutex> lock(l.task_mutex);
+        if (l.tasks.empty()) {
+          l.preloading = false;
+          return;
+        }
+        task = std::move(l.tasks.front());
+        l.tasks.pop_front();
+      }
+      task();
+    }
   });
 }
 
-bool torch_plugin_loaded() {
+bool torch_plugin_loaded() { return loader().loaded; }
+
+void after_torch_plugin_load(std::function<void()> task) {
   Loader& l = loader();
-  std::lock_guard<std::mutex> lock(l.mutex);
-  return l.plugin != nullptr;
+  {
+    std::lock_guard<std::mutex> lock(l.task_mutex);
+    if (l.preloading) {
+      l.tasks.push_back(std::move(task));
+      return;
+    }
+  }
+  task();
+}
+
+void wait_for_torch_plugin_tasks() {
+  Loader& l = loader();
+  std::thread t;
+  {
+    std::lock_guard<std::mutex> lock(l.task_mutex);
+    t = std::move(l.preload);
+  }
+  if (t.joinable()) t.join();
 }
 
 }  // namespace nlinkrl

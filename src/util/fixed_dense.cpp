@@ -440,6 +440,21 @@ bool avx512() {
 #define NLINKRL_DISPATCH(name, ...) name##_sse2(__VA_ARGS__)
 #endif
 
+namespace {
+
+// affine()'s zero-padded copies, one pair per thread.
+struct PadScratch {
+  std::vector<float> w, x;
+};
+PadScratch& pad_scratch() {
+  thread_local PadScratch s;
+  return s;
+}
+
+}  // namespace
+
+void prepare_thread() { pad_scratch(); }
+
 void affine(const float* W, const float* b, int rows, int cols, const float* x, int n, float* y) {
   // Every path computes the documented sums (tests/test_fixed_math.cpp); only the speed differs.
   if (cols % 8 == 0) return NLINKRL_DISPATCH(affine, W, b, rows, cols, x, n, y);
@@ -447,7 +462,8 @@ void affine(const float* W, const float* b, int rows, int cols, const float* x, 
   // Other widths: W and x zero-padded to a multiple of 8 first. A padded term adds 0 * 0 = +0
   // to its partial sum, which leaves it as it is (a sum that starts at +0 is never -0).
   const int padded = (cols + 7) / 8 * 8;
-  thread_local std::vector<float> w_pad, x_pad;
+  std::vector<float>& w_pad = pad_scratch().w;
+  std::vector<float>& x_pad = pad_scratch().x;
   w_pad.assign(static_cast<std::size_t>(rows) * padded, 0.0f);
   x_pad.assign(static_cast<std::size_t>(n) * padded, 0.0f);
   for (int i = 0; i < rows; ++i)

@@ -59,12 +59,12 @@ ResumeState read_resume_state(const std::string& text, const std::string& path);
 class CheckpointManager {
  public:
   CheckpointManager(std::string run_dir, int keep);
-  ~CheckpointManager();  // waits for the checkpoints still being written
+  ~CheckpointManager();
   CheckpointManager(const CheckpointManager&) = delete;
   CheckpointManager& operator=(const CheckpointManager&) = delete;
   // Writes the checkpoint. While LibTorch's plugin, which writes the policy file, is still
-  // loading (a training's first seconds), the checkpoint is queued instead and written, in
-  // order, by a thread that waits for it: the training does not wait for LibTorch.
+  // being loaded in the background (a training's first half-second), the checkpoint is queued
+  // instead and written, in order, by the loading thread: the training does not wait for it.
   void save(const ResumeState& state, const PolicyModuleSpec& policy, const nlohmann::json& meta);
   // Every saved checkpoint on disk (before the run's final files); UserError (one line) of
   // the first that could not be written. save() reports it too.
@@ -79,7 +79,7 @@ class CheckpointManager {
   struct Writer;
   std::string run_dir_;
   int keep_;
-  std::unique_ptr<Writer> writer_;
+  std::shared_ptr<Writer> writer_;  // shared with the queued writes
 };
 
 }  // namespace nlinkrl

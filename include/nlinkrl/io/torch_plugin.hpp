@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -74,8 +75,13 @@ TorchPlugin& torch_plugin();
 // Starts loading the plugin in a background thread (a training, which will write its policy);
 // torch_plugin() then waits for it. Safe to call more than once.
 void preload_torch_plugin();
-// True once the plugin is loaded (tests: a command that needs no LibTorch must not load it).
+// True once the plugin is loaded.
 bool torch_plugin_loaded();
+// Runs `task` (which must not throw) once the plugin is loaded: while a preload is under way,
+// queued and run by the loading thread in the order given; otherwise here and now.
+void after_torch_plugin_load(std::function<void()> task);
+// Waits until the preload and every task queued for it are done (not from such a task).
+void wait_for_torch_plugin_tasks();
 
 // The plugin's one exported symbol (extern "C"): its TorchPlugin, or null for another interface version.
 using TorchPluginEntry = TorchPlugin* (*)(int interface_version);

@@ -33,6 +33,11 @@ bool kernels_available(Kernels k);    // does this CPU run them
 Kernels kernels();
 void use_kernels(Kernels k);  // UserError if this CPU lacks them (tests compare the widths)
 
+// Sets up this thread's scratch for the kernels now. Its first use registers a thread-local
+// destructor, which takes the dynamic loader's lock: a thread that starts loading LibTorch in
+// the background (io/torch_plugin.hpp) calls this first, or its first update waits for the load.
+void prepare_thread();
+
 // y(i, j) = b(i) + t(i, j), where t sums W(i, k) x(k, j) in eight partial sums
 // p_l = sum over k = l mod 8, in ascending k, then ((p0 + p1) + (p2 + p3)) + ((p4 + p5) + (p6 + p7)).
 void affine(const float* W, const float* b, int rows, int cols, const float* x, int n, float* y);
