@@ -68,9 +68,9 @@ set(NLINKRL_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter
 
 # The build is split by what a file includes: the LibTorch headers take a 470 MB precompiled
 # header, whose loading alone costs more than compiling a file that needs only Eigen. So the
-# precompiled LibTorch header is used only by the targets and files that include LibTorch
-# (directly or through io/policy_file.hpp, rl/actor_critic.hpp, rl/actor_export.hpp,
-# io/lqr_policy.hpp): the *_TORCH lists below. A file on the wrong list still builds, only slower.
+# precompiled LibTorch header is used only by the plugin (src/torch/) and the test files that
+# include LibTorch (directly or through nlinkrl/torch/*.hpp): NLINKRL_TEST_TORCH below. A file
+# on the wrong list still builds, only slower.
 #
 # A clean build compiles each target as a few combined ("unity") files: loading the header
 # costs ~5 s per file and the same Eigen/LibTorch/Catch2 templates were instantiated in every
@@ -114,10 +114,9 @@ endif()
 # policy metadata and finding the drawing scripts of a build that is not installed.
 configure_file(cmake/build_info.hpp.in ${CMAKE_BINARY_DIR}/generated/nlinkrl/build_info.hpp @ONLY)
 
-# Parts without LibTorch: util, env, curriculum, eval, config.
+# Parts without LibTorch (none but src/torch/ has it): util, env, curriculum, eval, config.
 file(GLOB_RECURSE NLINKRL_CORE_SOURCES CONFIGURE_DEPENDS
   src/util/*.cpp src/env/*.cpp src/curriculum/*.cpp src/eval/*.cpp src/config/*.cpp)
-list(REMOVE_ITEM NLINKRL_CORE_SOURCES ${CMAKE_SOURCE_DIR}/src/util/threads.cpp)
 add_library(nlinkrl_core STATIC ${NLINKRL_CORE_SOURCES})
 # The layers' tanh loop vectorises only if its select may evaluate both sides; that changes no
 # value (it is not -ffast-math: no reassociation, no contraction). The kernels start on 64-byte
@@ -154,28 +153,47 @@ target_compile_options(nlinkrl_core PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl_core PUBLIC Eigen3::Eigen fmt::fmt tomlplusplus::tomlplusplus
   nlohmann_json::nlohmann_json)
 
-# Parts on LibTorch: io (policy files, checkpoints), rl, train, and the thread setting.
-file(GLOB_RECURSE NLINKRL_TORCH_SOURCES CONFIGURE_DEPENDS src/io/*.cpp src/rl/*.cpp src/train/*.cpp)
-add_library(nlinkrl_torch STATIC ${NLINKRL_TORCH_SOURCES} src/util/threads.cpp)
-target_include_directories(nlinkrl_torch PUBLIC include)
-target_compile_options(nlinkrl_torch PRIVATE ${NLINKRL_WARNINGS})
-target_link_libraries(nlinkrl_torch PUBLIC nlinkrl_core ${TORCH_LIBRARIES})
+# io (policy files, checkpoints), rl, train: no LibTorch either. The native policy reader
+# inflates TorchScript's compressed code record with zlib; the plugin is opened with dlopen.
+find_package(ZLIB REQUIRED)
+find_package(Threads REQUIRED)
+file(GLOB_RECURSE NLINKRL_LIB_SOURCES CONFIGURE_DEPENDS src/io/*.cpp src/rl/*.cpp src/train/*.cpp)
+add_library(nlinkrl_lib STATIC ${NLINKRL_LIB_SOURCES})
+target_include_directories(nlinkrl_lib PUBLIC include)
+target_compile_options(nlinkrl_lib PRIVATE ${NLINKRL_WARNINGS})
+target_link_libraries(nlinkrl_lib PUBLIC nlinkrl_core ZLIB::ZLIB Threads::Threads ${CMAKE_DL_LIBS})
+nlinkrl_unity(nlinkrl_lib 6)
+
+# Everything that includes LibTorch (src/torch/: TorchScript modules and files, the autograd
+# backend, the fast path's check against the module) is the plugin libnlinkrl_torch.so, which
+# the executable and the Python module open with dlopen on first use (io/torch_plugin.hpp): a
+# process that needs no LibTorch never loads it. The tests link the same code statically.
+file(GLOB NLINKRL_TORCH_SOURCES CONFIGURE_DEPENDS src/torch/*.cpp)
+list(REMOVE_ITEM NLINKRL_TORCH_SOURCES ${CMAKE_SOURCE_DIR}/src/torch/plugin.cpp)
+add_library(nlinkrl_torch_impl STATIC ${NLINKRL_TORCH_SOURCES})
+target_compile_options(nlinkrl_torch_impl PRIVATE ${NLINKRL_WARNINGS})
+target_link_libraries(nlinkrl_torch_impl PUBLIC nlinkrl_lib ${TORCH_LIBRARIES})
 # Only what the code uses (TorchScript modules, tensors, autograd, the Adam of test_rl.cpp):
 # <torch/torch.h> would add torch::nn and the data loaders, +3 s in every file that loads it.
-target_precompile_headers(nlinkrl_torch PRIVATE <torch/script.h> <torch/optim/adam.h> <torch/utils.h>)
-nlinkrl_unity(nlinkrl_torch 6)
-# rl's rollout buffer and normalisers need no LibTorch header.
-set(NLINKRL_LIB_TORCH actor_controller actor_critic actor_export ppo  # rl
-    checkpoint_manager lqr_policy opened_policy policy_controller policy_file  # io
-    trainer progress_row ppo_learner rollout_collector evaluation_gate progress_log progress_printer
-    run_checkpoints)  # train
-nlinkrl_skip_pch("${NLINKRL_TORCH_SOURCES}" "${NLINKRL_LIB_TORCH}")
+target_precompile_headers(nlinkrl_torch_impl PRIVATE <torch/script.h> <torch/optim/adam.h> <torch/utils.h>)
+nlinkrl_unity(nlinkrl_torch_impl 6)
+add_library(nlinkrl_torch_plugin SHARED src/torch/plugin.cpp)
+set_target_properties(nlinkrl_torch_plugin PROPERTIES OUTPUT_NAME nlinkrl_torch LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}
+  CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+target_compile_options(nlinkrl_torch_plugin PRIVATE ${NLINKRL_WARNINGS})
+# Its copies of nlinkrl's libraries stay private: only the entry point is exported.
+target_link_libraries(nlinkrl_torch_plugin PRIVATE nlinkrl_torch_impl)
+target_link_options(nlinkrl_torch_plugin PRIVATE -Wl,--exclude-libs,ALL)
+if(NOT NLINKRL_SANITIZE AND NOT NLINKRL_FUZZ)
+  target_link_options(nlinkrl_torch_plugin PRIVATE -Wl,--no-undefined)  # a missing symbol fails here, not at dlopen
+endif()
+target_precompile_headers(nlinkrl_torch_plugin REUSE_FROM nlinkrl_torch_impl)
 
 # The sweep runs trainings (train()) but includes no LibTorch header.
 file(GLOB_RECURSE NLINKRL_SWEEP_SOURCES CONFIGURE_DEPENDS src/sweep/*.cpp)
 add_library(nlinkrl_sweep STATIC ${NLINKRL_SWEEP_SOURCES})
 target_compile_options(nlinkrl_sweep PRIVATE ${NLINKRL_WARNINGS})
-target_link_libraries(nlinkrl_sweep PUBLIC nlinkrl_torch)
+target_link_libraries(nlinkrl_sweep PUBLIC nlinkrl_lib)
 nlinkrl_unity(nlinkrl_sweep 8)
 
 
@@ -186,17 +204,15 @@ add_custom_target(nlinkrl_git_commit
   BYPRODUCTS ${CMAKE_BINARY_DIR}/git_commit.cpp)
 
 file(GLOB_RECURSE NLINKRL_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
-set(NLINKRL_CLI_TORCH animate bench_ppo eval export lqr policy_options robustness zone)
-nlinkrl_skip_pch("${NLINKRL_CLI_SOURCES}" "${NLINKRL_CLI_TORCH}")
 add_executable(nlinkrl ${NLINKRL_CLI_SOURCES} ${CMAKE_BINARY_DIR}/git_commit.cpp)
-add_dependencies(nlinkrl nlinkrl_git_commit)
+# The plugin it opens on first use (beside it in the build folder).
+add_dependencies(nlinkrl nlinkrl_git_commit nlinkrl_torch_plugin)
 # Regenerated when the commit changes: compiled on its own, so that recompiles one line.
 set_source_files_properties(${CMAKE_BINARY_DIR}/git_commit.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON
   SKIP_UNITY_BUILD_INCLUSION ON)
 nlinkrl_unity(nlinkrl 8)
 target_compile_options(nlinkrl PRIVATE ${NLINKRL_WARNINGS})
 target_link_libraries(nlinkrl PRIVATE nlinkrl_sweep CLI11::CLI11 benchmark::benchmark)
-target_precompile_headers(nlinkrl REUSE_FROM nlinkrl_torch)
 if(MUJOCO_LIBRARY AND MUJOCO_INCLUDE_DIR)
   target_link_libraries(nlinkrl PRIVATE ${MUJOCO_LIBRARY})
   target_include_directories(nlinkrl PRIVATE ${MUJOCO_INCLUDE_DIR})
@@ -206,7 +222,7 @@ endif()
 enable_testing()
 # Not recursive: tests/fuzz/ holds libFuzzer targets with their own main (tools/fuzz.sh).
 file(GLOB NLINKRL_TEST_SOURCES CONFIGURE_DEPENDS tests/*.cpp)
-set(NLINKRL_TEST_TORCH test_cli test_export test_fast_forward test_io test_lqr test_net_options test_normalizer test_reliability
+set(NLINKRL_TEST_TORCH test_cli test_export test_native_policy test_fast_forward test_io test_lqr test_net_options test_normalizer test_reliability
     test_rl test_train test_zone)
 nlinkrl_skip_pch("${NLINKRL_TEST_SOURCES}" "${NLINKRL_TEST_TORCH}")
 # The test files compile as an object library, so they need not wait for the `nlinkrl` binary
@@ -216,10 +232,10 @@ add_library(nlinkrl_test_objects OBJECT ${NLINKRL_TEST_SOURCES})
 # compiles in half the time (and, having its own options, on its own).
 set_source_files_properties(tests/main.cpp PROPERTIES COMPILE_OPTIONS -O0 SKIP_PRECOMPILE_HEADERS ON)
 target_compile_options(nlinkrl_test_objects PRIVATE ${NLINKRL_WARNINGS})
-target_link_libraries(nlinkrl_test_objects PUBLIC nlinkrl_sweep Catch2::Catch2)
+target_link_libraries(nlinkrl_test_objects PUBLIC nlinkrl_sweep nlinkrl_torch_impl Catch2::Catch2)
 # src/ for the headers private to a part that its tests check (e.g. rl/ppo_loss.hpp).
 target_include_directories(nlinkrl_test_objects PRIVATE ${CMAKE_SOURCE_DIR}/src)
-target_precompile_headers(nlinkrl_test_objects REUSE_FROM nlinkrl_torch)
+target_precompile_headers(nlinkrl_test_objects REUSE_FROM nlinkrl_torch_impl)
 nlinkrl_unity(nlinkrl_test_objects 7)
 target_compile_definitions(nlinkrl_test_objects PRIVATE
   NLINKRL_SOURCE_DIR="${CMAKE_SOURCE_DIR}" NLINKRL_BINARY="$<TARGET_FILE:nlinkrl>")
@@ -258,6 +274,19 @@ add_test(NAME layers_catches_back_edge COMMAND /usr/bin/python3 ${CMAKE_SOURCE_D
          --root ${CMAKE_SOURCE_DIR}/tests/fixtures/back_edge)
 set_tests_properties(layers_catches_back_edge PROPERTIES
   PASS_REGULAR_EXPRESSION "back_edge.cpp:3: env includes rl")
+# ... and a LibTorch header outside the plugin's part src/torch/.
+add_test(NAME layers_catches_torch_outside COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/check_layers.py
+         --root ${CMAKE_SOURCE_DIR}/tests/fixtures/torch_outside)
+set_tests_properties(layers_catches_torch_outside PROPERTIES
+  PASS_REGULAR_EXPRESSION "torch_outside.cpp:3: eval includes a LibTorch header")
+
+# LibTorch only where used: `--version`, `eval` of a shipped file and `import nlinkrl` with
+# load_policy never map it; export, foreign TorchScript files, --torchscript and the autograd
+# backend load it and work; a missing plugin is one line and exit 2 only there.
+add_test(NAME torch_only_where_used
+  COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/python/test_torch_edges.py --nlinkrl $<TARGET_FILE:nlinkrl>
+          --models ${CMAKE_SOURCE_DIR}/models --pythonpath ${CMAKE_BINARY_DIR}/python)
+set_tests_properties(torch_only_where_used PROPERTIES TIMEOUT 600)
 
 # Python interop: Debian's python3-torch loads a policy file and reproduces its forces.
 set(NLINKRL_INTEROP_POLICY "${CMAKE_SOURCE_DIR}/models/ppo_1link.pt")
@@ -302,7 +331,8 @@ if(Python_FOUND AND pybind11_FOUND)
   pybind11_add_module(nlinkrl_python MODULE NO_EXTRAS ${NLINKRL_PYTHON_SOURCES})
   set_target_properties(nlinkrl_python PROPERTIES OUTPUT_NAME _nlinkrl LIBRARY_OUTPUT_DIRECTORY ${NLINKRL_PYTHON_DIR})
   target_compile_options(nlinkrl_python PRIVATE ${NLINKRL_WARNINGS})
-  target_link_libraries(nlinkrl_python PRIVATE nlinkrl_torch)
+  target_link_libraries(nlinkrl_python PRIVATE nlinkrl_lib)
+  add_dependencies(nlinkrl_python nlinkrl_torch_plugin)
   nlinkrl_unity(nlinkrl_python 8)
   # The package's Python part (and its stubs and py.typed) beside the native module.
   file(GLOB NLINKRL_PYTHON_FILES CONFIGURE_DEPENDS RELATIVE ${CMAKE_SOURCE_DIR}/src/python/nlinkrl

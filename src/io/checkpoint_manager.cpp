@@ -1,6 +1,7 @@
 #include "nlinkrl/io/checkpoint_manager.hpp"
 
 #include <algorithm>
+#include <mutex>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "nlinkrl/io/policy_file.hpp"
+#include "nlinkrl/io/torch_plugin.hpp"
 #include "nlinkrl/util/atomic_file.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/json_integer.hpp"
@@ -76,14 +78,14 @@ ResumeState ResumeState::from_json(const nlohmann::json& j) {
   return s;
 }
 
-CheckpointManager::CheckpointManager(std::string run_dir, int keep) : run_dir_(std::move(run_dir)), keep_(keep) {}
+namespace {
 
-std::vector<long> CheckpointManager::saved_timesteps() const {
+std::vector<long> saved_timesteps(const std::string& dir) {
   std::vector<long> out;
   std::error_code ec;
-  if (!fs::is_directory(checkpoint_dir(), ec)) return out;
+  if (!fs::is_directory(dir, ec)) return out;
   static const std::regex name(R"(resume_(\d+)\.json)");
-  for (const auto& entry : fs::directory_iterator(checkpoint_dir(), ec)) {
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
     std::smatch m;
     const std::string file = entry.path().filename().string();
     if (std::regex_match(file, m, name)) out.push_back(std::stol(m[1]));
@@ -92,22 +94,75 @@ std::vector<long> CheckpointManager::saved_timesteps() const {
   return out;
 }
 
-void CheckpointManager::save(const ResumeState& state, const torch::jit::Module& policy,
+std::string checkpoint_path(const std::string& dir, const char* kind, long t, const char* ext) {
+  return fmt::format("{}/{}_{:010d}.{}", dir, kind, t, ext);
+}
+
+}  // namespace
+
+// One checkpoint: the policy file, then the resume file (it marks the checkpoint complete),
+// then the oldest beyond `keep` removed.
+struct CheckpointManager::Writer {
+  struct Checkpoint {
+    std::string dir;
+    int keep = 0;
+    long timesteps = 0;
+    PolicyModuleSpec policy;
+    nlohmann::json meta;
+    std::string resume;
+
+    void write() const {
+      save_policy(checkpoint_path(dir, "policy", timesteps, "pt"), policy, meta);
+      write_file_atomic(checkpoint_path(dir, "resume", timesteps, "json"), resume);
+      auto all = saved_timesteps(dir);
+      std::error_code ec;
+      while (static_cast<int>(all.size()) > keep) {
+        fs::remove(checkpoint_path(dir, "resume", all.front(), "json"), ec);
+        fs::remove(checkpoint_path(dir, "policy", all.front(), "pt"), ec);
+        all.erase(all.begin());
+      }
+    }
+  };
+  std::mutex mutex;
+  std::string error;  // the first failure; no checkpoint is written after it
+
+  std::string failure() {
+    std::lock_guard<std::mutex> lock(mutex);
+    return error;
+  }
+};
+
+CheckpointManager::CheckpointManager(std::string run_dir, int keep)
+    : run_dir_(std::move(run_dir)), keep_(keep), writer_(std::make_shared<Writer>()) {}
+
+CheckpointManager::~CheckpointManager() = default;
+
+void CheckpointManager::save(const ResumeState& state, const PolicyModuleSpec& policy,
                              const nlohmann::json& meta) {
+  if (std::string e = writer_->failure(); !e.empty()) throw UserError(e);
   std::error_code ec;
   fs::create_directories(checkpoint_dir(), ec);
   if (ec) throw UserError(fmt::format("cannot create '{}': {}", checkpoint_dir(), ec.message()));
-  auto path = [&](const char* kind, long t, const char* ext) {
-    return fmt::format("{}/{}_{:010d}.{}", checkpoint_dir(), kind, t, ext);
-  };
-  save_policy(path("policy", state.counters.timesteps, "pt"), policy, meta);
-  write_file_atomic(path("resume", state.counters.timesteps, "json"), state.to_json().dump());
-  auto all = saved_timesteps();
-  while (static_cast<int>(all.size()) > keep_) {
-    fs::remove(path("resume", all.front(), "json"), ec);
-    fs::remove(path("policy", all.front(), "pt"), ec);
-    all.erase(all.begin());
-  }
+  auto c = std::make_shared<const Writer::Checkpoint>(
+      Writer::Checkpoint{checkpoint_dir(), keep_, state.counters.timesteps, policy, meta, state.to_json().dump()});
+  // Here and now, or (while LibTorch's plugin is being loaded) by the loading thread, in order.
+  after_torch_plugin_load([w = writer_, c] {
+    if (!w->failure().empty()) return;
+    try {
+      c->write();
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> lock(w->mutex);
+      w->error = e.what();
+    }
+  });
+  if (std::string e = writer_->failure(); !e.empty()) throw UserError(e);
+}
+
+bool CheckpointManager::empty() const { return saved_timesteps(checkpoint_dir()).empty(); }
+
+void CheckpointManager::wait() {
+  wait_for_torch_plugin_tasks();
+  if (std::string e = writer_->failure(); !e.empty()) throw UserError(e);
 }
 
 ResumeState read_resume_state(const std::string& text, const std::string& path) {
@@ -124,7 +179,7 @@ ResumeState read_resume_state(const std::string& text, const std::string& path) 
 }
 
 std::optional<ResumeState> CheckpointManager::latest(const std::function<void(const ResumeState&)>& fits) const {
-  const auto all = saved_timesteps();
+  const auto all = saved_timesteps(checkpoint_dir());
   if (all.empty()) return std::nullopt;
   std::string newest_problem;
   for (auto t = all.rbegin(); t != all.rend(); ++t) {

@@ -31,9 +31,9 @@ PpoLearner::PpoLearner(int obs_dim, const PpoConfig& config, bool discrete, std:
       ppo_(policy_, config),
       rng_shuffle_(random_stream(seed, 2)) {}
 
-float* PpoLearner::params() { return policy_.params().data_ptr<float>(); }
-const float* PpoLearner::params() const { return policy_.params().data_ptr<float>(); }
-std::size_t PpoLearner::n_params() const { return static_cast<std::size_t>(policy_.params().numel()); }
+float* PpoLearner::params() { return policy_.params().data(); }
+const float* PpoLearner::params() const { return policy_.params().data(); }
+std::size_t PpoLearner::n_params() const { return policy_.params().size(); }
 
 PpoLosses PpoLearner::update(const RolloutBuffer& buffer, long timesteps, long budget) {
   // The schedules follow the timesteps done, a counter of the resume state.

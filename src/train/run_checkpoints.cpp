@@ -9,7 +9,7 @@
 namespace nlinkrl {
 
 void RunCheckpoints::save(const RunCounters& counters, const std::vector<TrainingComponent*>& components,
-                          const torch::jit::Module& policy, const nlohmann::json& meta) {
+                          const PolicyModuleSpec& policy, const nlohmann::json& meta) {
   ResumeState s;
   s.counters = counters;
   for (const TrainingComponent* c : components) s.components[c->name()] = c->to_json();

@@ -182,7 +182,7 @@ class TrainingRun {
   }
 
   // The policy file's module: raw states in, newtons out, the normaliser (frozen) folded in.
-  torch::jit::Module exported_actor() const {
+  PolicyModuleSpec exported_actor() const {
     return actor_module(learner_.policy(), model_.task().force_max, normalizers_.obs());
   }
 
@@ -200,6 +200,7 @@ class TrainingRun {
 
   // The final policy, re-tested on fresh initial states (one pass is not proof).
   TrainSummary finish() {
+    checkpoints_.wait();  // the checkpoints are on disk before policy.pt
     save_policy(run_dir_ + "/policy.pt", exported_actor(), meta());
     TrainSummary out;
     for (int set = 0; set < config_.eval.reeval_sets; ++set) {

@@ -7,15 +7,14 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
-namespace torch::jit {
-struct Module;  // torch/script.h: only checkpoint_manager.cpp, which saves it, needs the type
-}  // namespace torch::jit
+#include "nlinkrl/io/policy_module.hpp"
 
 namespace nlinkrl {
 
@@ -60,19 +59,29 @@ ResumeState read_resume_state(const std::string& text, const std::string& path);
 class CheckpointManager {
  public:
   CheckpointManager(std::string run_dir, int keep);
-  void save(const ResumeState& state, const torch::jit::Module& policy, const nlohmann::json& meta);
+  ~CheckpointManager();
+  CheckpointManager(const CheckpointManager&) = delete;
+  CheckpointManager& operator=(const CheckpointManager&) = delete;
+  // Writes the checkpoint. While LibTorch's plugin, which writes the policy file, is still
+  // being loaded in the background (a training's first half-second), the checkpoint is queued
+  // instead and written, in order, by the loading thread: the training does not wait for it.
+  void save(const ResumeState& state, const PolicyModuleSpec& policy, const nlohmann::json& meta);
+  // Every saved checkpoint on disk (before the run's final files); UserError (one line) of
+  // the first that could not be written. save() reports it too.
+  void wait();
   // The newest checkpoint that reads, passes ResumeState::check and `fits` (the run's own
   // checks: sizes for its config). A newer one that does not is named on stderr and the next
   // older one is tried. nullopt when there are no checkpoints; UserError when none is usable.
   std::optional<ResumeState> latest(const std::function<void(const ResumeState&)>& fits = {}) const;
   std::string checkpoint_dir() const { return run_dir_ + "/checkpoints"; }
   // No complete checkpoint (a temporary of one killed mid-write does not count).
-  bool empty() const { return saved_timesteps().empty(); }
+  bool empty() const;
 
  private:
-  std::vector<long> saved_timesteps() const;
+  struct Writer;
   std::string run_dir_;
   int keep_;
+  std::shared_ptr<Writer> writer_;  // shared with the queued writes
 };
 
 }  // namespace nlinkrl

@@ -20,7 +20,9 @@ class RunCheckpoints {
       : manager_(run_dir, keep), steps_per_rollout_(steps_per_rollout) {}
 
   void save(const RunCounters& counters, const std::vector<TrainingComponent*>& components,
-            const torch::jit::Module& policy, const nlohmann::json& meta);
+            const PolicyModuleSpec& policy, const nlohmann::json& meta);
+  // Every saved checkpoint on disk; UserError if one could not be written (CheckpointManager::wait).
+  void wait() { manager_.wait(); }
   // The newest checkpoint that fits: every component in use has its state there (and nothing
   // else is), and takes it; its counters. A checkpoint that does not fit is named and the next
   // older one tried (its states overwrite all). nullopt when there is none.
