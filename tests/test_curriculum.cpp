@@ -59,7 +59,7 @@ TEST_CASE("decay function names round-trip and anything else is rejected", "[cur
   CHECK(std::string(to_string(DecayFunction::sqrt)) == "sqrt");
   CHECK_THROWS_AS(parse_decay_function("Linear"), UserError);
   CHECK_THROWS_WITH(parse_decay_function("square_root"), Contains("'square_root'"));
-  CHECK_THROWS_WITH(parse_decay_function(""), Contains("linear|exponential"));
+  CHECK_THROWS_WITH(parse_decay_function(""), Contains("linear, exponential"));
   CHECK_THROWS_WITH(check_decay_factor(0.0), Contains("decay factor"));
   CHECK_THROWS_WITH(check_decay_factor(1.5), Contains("1.5"));
   CHECK_NOTHROW(check_decay_factor(1.0));

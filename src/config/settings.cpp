@@ -9,7 +9,10 @@
 
 #include <fmt/format.h>
 
+#include "nlinkrl/curriculum/decay.hpp"
 #include "nlinkrl/env/model_fields.hpp"
+#include "nlinkrl/env/pendulum_model.hpp"
+#include "nlinkrl/util/activation.hpp"
 #include "nlinkrl/util/error.hpp"
 
 namespace nlinkrl {
@@ -26,6 +29,13 @@ const char* group_name(SettingGroup g) {
 }
 
 namespace {
+
+// The allowed names of a setting kept as text: the enum's one name table (util/choice.hpp).
+template <class E>
+std::vector<std::string> names_of() {
+  const auto& names = ChoiceNames<E>::names;
+  return std::vector<std::string>(names.begin(), names.end());
+}
 
 // Help lines of the model's and the task's values, which env/model_fields.hpp lists (the
 // list policy files are read and written by) and PendulumModel checks.
@@ -223,7 +233,7 @@ std::vector<Setting> settings(TrainConfig& c) {
   add("ppo", "critic_layers", &p.critic_layers, "hidden layers of the critic", G::kPpo).in(1, 8);
   add("ppo", "critic_hidden", &p.critic_hidden, "their width", G::kPpo).in(0, 4096).with_note("0: hidden");
   add("ppo", "activation", &p.activation, "activation of the hidden layers: tanh (the paper's) or relu", G::kPpo)
-      .one_of({"tanh", "relu"});
+      .one_of(names_of<Activation>());
   add("ppo", "normalize_advantage", &p.normalize_advantage, "advantages normalised per minibatch", G::kPpo);
   add("ppo", "backend", choice_ref(p.backend), "gradients: analytic (eigen, fast) or LibTorch autograd (torch)",
       G::kPpo).with_flag("--backend");
@@ -281,7 +291,7 @@ std::vector<Setting> settings(TrainConfig& c) {
   add("curriculum", "schedule", &cl.schedule, "several stages, e.g. \"1,8@5000;0.5,4@9000\"", G::kCurriculum)
       .with_flag("--cl-schedule");
   add("curriculum", "function", &cl.function, "decay function", G::kCurriculum)
-      .with_flag("--cl-function").one_of({"linear", "exponential", "quadratic", "sqrt", "discrete"});
+      .with_flag("--cl-function").one_of(names_of<DecayFunction>());
   add("curriculum", "factor", &cl.factor, "decay factor of the exponential function", G::kCurriculum)
       .in(0, 1).open_lo().with_flag("--cl-factor");
   add("curriculum", "damping", &cl.damping, "damping ratio zeta [s]: d = zeta k", G::kCurriculum)
@@ -301,8 +311,8 @@ std::vector<Setting> settings(TrainConfig& c) {
     if (!in_config) return;
     const Described& d = described(kModelHelp, key);
     Setting& s = add("model", key, &v, d.help, G::kModel).with_flag(d.flag, std::string_view(key) == "friction");
-    if (std::string_view(key) == "friction_law") s.one_of({"tanh", "linear"});
-    if (std::string_view(key) == "integrator") s.one_of({"rk4", "generalized-alpha"});
+    if (std::string_view(key) == "friction_law") s.one_of(names_of<FrictionLaw>());
+    if (std::string_view(key) == "integrator") s.one_of(names_of<Integrator>());
   });
   visit_task_fields(c.task, [&](const char* key, auto& v, bool in_config, bool) {
     if (!in_config) return;

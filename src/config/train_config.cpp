@@ -16,6 +16,7 @@
 #include "nlinkrl/config/settings.hpp"
 #include "nlinkrl/curriculum/decay.hpp"
 #include "nlinkrl/env/model_fields.hpp"
+#include "nlinkrl/util/activation.hpp"
 #include "nlinkrl/util/error.hpp"
 #include "nlinkrl/util/read_file.hpp"
 #include "nlinkrl/util/toml_integer.hpp"
@@ -182,8 +183,7 @@ void TrainConfig::validate() const {
   PendulumModel check(model, task);  // model and task ranges
   TrainConfig copy = *this;
   for (const Setting& s : settings(copy)) check_range(s);
-  require(ppo.activation == "tanh" || ppo.activation == "relu",
-          fmt::format("ppo.activation must be tanh or relu, got '{}'", ppo.activation));
+  (void)Choice<Activation>::parse(ppo.activation, "ppo.activation");  // also a name set in code
   require(eval.required <= eval.n_test,
           fmt::format("eval.required must be in 0..n_test ({}), got {}", eval.n_test, eval.required));
   require(eval.confirm_x_init == 0 || eval.confirm_sets > 0,

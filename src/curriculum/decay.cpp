@@ -9,26 +9,9 @@
 
 namespace nlinkrl {
 
-DecayFunction parse_decay_function(const std::string& name) {
-  if (name == "linear") return DecayFunction::linear;
-  if (name == "exponential") return DecayFunction::exponential;
-  if (name == "quadratic") return DecayFunction::quadratic;
-  if (name == "sqrt") return DecayFunction::sqrt;
-  if (name == "discrete") return DecayFunction::discrete;
-  throw UserError(fmt::format(
-      "decay function '{}' is not one of linear|exponential|quadratic|sqrt|discrete", name));
-}
+DecayFunction parse_decay_function(const std::string& name) { return Choice<DecayFunction>::parse(name, "decay function"); }
 
-const char* to_string(DecayFunction f) {
-  switch (f) {
-    case DecayFunction::linear: return "linear";
-    case DecayFunction::exponential: return "exponential";
-    case DecayFunction::quadratic: return "quadratic";
-    case DecayFunction::sqrt: return "sqrt";
-    case DecayFunction::discrete: return "discrete";
-  }
-  return "?";
-}
+const char* to_string(DecayFunction f) { return Choice<DecayFunction>(f).name(); }
 
 double decay_value(DecayFunction f, double tau, double factor) {
   // `!(tau < 1)` also sends NaN to 0: a broken progress must never keep the assistance on.

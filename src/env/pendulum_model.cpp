@@ -92,12 +92,8 @@ PendulumModel::PendulumModel(const ModelOptions& o, const TaskParams& task)
           fmt::format("friction f_rel must be >= 0 and at most 1e3, got {}", o.friction));
   require(positive_finite(o.friction_eps) && o.friction_eps <= 1e3,
           fmt::format("friction smoothing eps must be > 0 and at most 1e3, got {}", o.friction_eps));
-  require(o.friction_law == "tanh" || o.friction_law == "linear",
-          fmt::format("friction law must be tanh or linear, got '{}'", o.friction_law));
-  friction_law_ = o.friction_law == "linear" ? FrictionLaw::kLinear : FrictionLaw::kTanh;
-  require(o.integrator == "rk4" || o.integrator == "generalized-alpha",
-          fmt::format("integrator must be rk4 or generalized-alpha, got '{}'", o.integrator));
-  integrator_ = o.integrator == "rk4" ? Integrator::kRk4 : Integrator::kGeneralizedAlpha;
+  friction_law_ = Choice<FrictionLaw>::parse(o.friction_law, "friction law");
+  integrator_ = Choice<Integrator>::parse(o.integrator, "integrator");
   require(o.rho_inf >= 0 && o.rho_inf <= 1, fmt::format("rho_inf must be in [0, 1], got {}", o.rho_inf));
   require(o.substeps >= 0 && o.substeps <= 10000,
           fmt::format("substeps must be in 1..10000 (0 = default), got {}", o.substeps));

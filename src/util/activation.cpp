@@ -4,11 +4,12 @@
 
 namespace nlinkrl {
 
-const char* activation_name(Activation a) { return a == Activation::kRelu ? "relu" : "tanh"; }
+const char* activation_name(Activation a) { return Choice<Activation>(a).name(); }
 
 std::optional<Activation> parse_activation(const std::string& name) {
-  if (name == "tanh") return Activation::kTanh;
-  if (name == "relu") return Activation::kRelu;
+  const auto& names = ChoiceNames<Activation>::names;
+  for (std::size_t i = 0; i < names.size(); ++i)
+    if (name == names[i]) return static_cast<Activation>(i);
   return std::nullopt;
 }
 

@@ -6,9 +6,15 @@
 
 #include <string>
 
+#include "nlinkrl/util/choice.hpp"
+
 namespace nlinkrl {
 
 enum class DecayFunction { linear, exponential, quadratic, sqrt, discrete };
+template <>
+struct ChoiceNames<DecayFunction> {
+  static constexpr std::array<const char*, 5> names{"linear", "exponential", "quadratic", "sqrt", "discrete"};
+};
 
 // The paper's choice (4.2, 4.3): exponential decay with factor f = 0.005.
 constexpr DecayFunction kDefaultDecayFunction = DecayFunction::exponential;

@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "nlinkrl/util/choice.hpp"
+
 namespace nlinkrl {
 
 // Physical description of one link (all in SI units).
@@ -31,8 +33,16 @@ struct TaskParams {
 
 // How the joint friction regularises sign(w) near w = 0 (docs/physics.md).
 enum class FrictionLaw { kTanh, kLinear };
+template <>
+struct ChoiceNames<FrictionLaw> {
+  static constexpr std::array<const char*, 2> names{"tanh", "linear"};
+};
 // How an RL step is integrated (docs/physics.md).
 enum class Integrator { kRk4, kGeneralizedAlpha };
+template <>
+struct ChoiceNames<Integrator> {
+  static constexpr std::array<const char*, 2> names{"rk4", "generalized-alpha"};
+};
 
 // User-facing knobs that build a model (what --links, --length-scale, ... set).
 struct ModelOptions {

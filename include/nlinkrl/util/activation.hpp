@@ -8,9 +8,15 @@
 #include <optional>
 #include <string>
 
+#include "nlinkrl/util/choice.hpp"
+
 namespace nlinkrl {
 
 enum class Activation { kTanh, kRelu };
+template <>
+struct ChoiceNames<Activation> {
+  static constexpr std::array<const char*, 2> names{"tanh", "relu"};
+};
 
 const char* activation_name(Activation a);  // "tanh", "relu": the config's and meta.json's words
 std::optional<Activation> parse_activation(const std::string& name);
