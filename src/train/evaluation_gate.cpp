@@ -25,7 +25,7 @@ EvalProtocol protocol_of(const TrainConfig& config, const PendulumModel& model) 
 }  // namespace
 
 EvaluationGate::EvaluationGate(const TrainConfig& config, const PendulumModel& model, HardStartPool* hard_starts)
-    : config_(config.eval),
+    : config_(static_cast<const GateConfig&>(config.eval)),
       seed_(config.seed),
       steps_per_rollout_(static_cast<long>(config.rollout_steps()) * config.copies),
       model_(model),

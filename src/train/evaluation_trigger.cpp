@@ -2,7 +2,7 @@
 
 namespace nlinkrl {
 
-bool should_evaluate(const EvalConfig& config, const TriggerInput& in) {
+bool should_evaluate(const GateConfig& config, const TriggerInput& in) {
   const bool first = in.last_eval_rollout == 0;
   if (config.trigger == EvalTrigger::kLastStep)
     return in.last_step_reward > config.reward_threshold &&

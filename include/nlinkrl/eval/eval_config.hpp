@@ -16,16 +16,11 @@ struct ChoiceNames<EvalTrigger> {
   static constexpr std::array<const char*, 3> names{"gate", "every", "last-step"};
 };
 
-struct EvalConfig {
+// The training gate's settings (train/evaluation_gate): when a training runs the evaluation,
+// and what a pass must also hold on. [eval] in a config file, as the protocol's below.
+struct GateConfig {
   double reward_threshold = 0.9;  // lambda_r: rollout mean reward that triggers an evaluation
   double loss_threshold = 0.01;   // lambda_l: last update's loss that triggers an evaluation
-  int n_test = EvalProtocol{}.n_test;    // tests per evaluation (config key [task] n_test; per N:
-                                         // EvalProtocol::default_n_test)
-  int n_eval = EvalProtocol{}.n_eval;    // steps per test (100 s)
-  int required = EvalProtocol{}.required;  // tests that must pass; 0 = all n_test
-  double blowup = EvalProtocol{}.blowup;   // ||[q, qdot]||_inf above this fails a test at once
-  Choice<TestError> test_error = TestError::kPositions;  // e over positions (paper), state or cart and last link
-  int reeval_sets = 3;            // fresh sets of initial states for the final policy
   // A passed evaluation must also pass this many further sets of fresh initial states
   // before the run stops (0: the paper, one pass is success). Their states are drawn apart
   // from the evaluation's and the final re-evaluation's, so reeval stays unseen.
@@ -47,6 +42,18 @@ struct EvalConfig {
   // Evaluate after the rollout's PPO update instead of before it: the authors' loop calls
   // model.learn() for one rollout (collect, then train) and evaluates the updated policy.
   bool after_update = false;
+};
+
+// The protocol of paper 2.3 (the evaluation itself; its defaults are EvalProtocol's) and the
+// final fresh sets, with the gate's settings.
+struct EvalConfig : GateConfig {
+  int n_test = EvalProtocol{}.n_test;    // tests per evaluation (config key [task] n_test; per N:
+                                         // EvalProtocol::default_n_test)
+  int n_eval = EvalProtocol{}.n_eval;    // steps per test (100 s)
+  int required = EvalProtocol{}.required;  // tests that must pass; 0 = all n_test
+  double blowup = EvalProtocol{}.blowup;   // ||[q, qdot]||_inf above this fails a test at once
+  Choice<TestError> test_error = TestError::kPositions;  // e over positions (paper), state or cart and last link
+  int reeval_sets = 3;            // fresh sets of initial states for the final policy
 };
 
 }  // namespace nlinkrl

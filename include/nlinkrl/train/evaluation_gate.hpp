@@ -45,7 +45,7 @@ class EvaluationGate : public TrainingComponent {
   void evaluate(int index, Controller& live);
   void confirm(int index, Controller& live);
 
-  const EvalConfig config_;
+  const GateConfig config_;
   const std::uint64_t seed_;
   const long steps_per_rollout_;
   const PendulumModel& model_;

@@ -24,6 +24,6 @@ struct TriggerInput {
   long last_eval_timesteps = 0;
 };
 
-bool should_evaluate(const EvalConfig& config, const TriggerInput& in);
+bool should_evaluate(const GateConfig& config, const TriggerInput& in);
 
 }  // namespace nlinkrl
