@@ -354,6 +354,8 @@ if(Python_FOUND AND pybind11_FOUND)
     list(APPEND NLINKRL_PYTHONPATH "LD_PRELOAD=${NLINKRL_ASAN_RT}:${NLINKRL_UBSAN_RT}"
          "ASAN_OPTIONS=detect_leaks=0:halt_on_error=1:detect_stack_use_after_return=0")
   endif()
+  # torch_only_where_used imports the module too (under the sanitizers: their runtimes first).
+  set_tests_properties(torch_only_where_used PROPERTIES ENVIRONMENT "${NLINKRL_PYTHONPATH}")
   add_test(NAME python_module
     COMMAND ${Python_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/python/test_module.py
             --nlinkrl $<TARGET_FILE:nlinkrl> --models ${CMAKE_SOURCE_DIR}/models)
