@@ -200,14 +200,16 @@ class TrainingRun {
 
   // The final policy, re-tested on fresh initial states (one pass is not proof).
   TrainSummary finish() {
-    checkpoints_.wait();  // the checkpoints are on disk before policy.pt
-    save_policy(run_dir_ + "/policy.pt", exported_actor(), meta());
+    // The fresh sets first: they write nothing, so they run while LibTorch's plugin may still
+    // be loading for the policy file (a short training would otherwise wait for it).
     TrainSummary out;
     for (int set = 0; set < config_.eval.reeval_sets; ++set) {
       const auto seed = reeval_seed(config_.seed, set);
       const EvalResult r = nlinkrl::evaluate(model_, live_, gate_.protocol(), seed);
       out.reeval.push_back({seed, r.passed, r.tests, r.pass});
     }
+    checkpoints_.wait();  // the checkpoints are on disk before policy.pt
+    save_policy(run_dir_ + "/policy.pt", exported_actor(), meta());
     out.success = counters_.success;
     out.timesteps = counters_.timesteps;
     out.wall_s = wall();
